@@ -1,0 +1,1 @@
+"""Mission files, the runner, metrics, plots and the ``quadhil`` command line."""
