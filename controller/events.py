@@ -8,12 +8,12 @@ On the wire each event is one ``MISSION_ITEM_INT`` with a ``MAV_CMD_USER_*`` com
 (frame MAV_FRAME_MISSION); ``x`` carries ``t_us`` (int32: missions up to 2147 s), the
 parameters carry the event's values in the units named below.
 
-| event            | command              | param1        | param2       | param3  | param4  | z         |
-|------------------|----------------------|---------------|--------------|---------|---------|-----------|
-| AttitudeStep     | MAV_CMD_USER_1 31010 | roll [deg]    | pitch [deg]  | yaw [deg] | -     | -         |
-| RollPulses       | MAV_CMD_USER_2 31011 | amplitude [deg] | width [s]  | count   | gap [s] | alternate 0/1 |
-| AdaptationSwitch | MAV_CMD_USER_3 31012 | enabled 0/1   | -            | -       | -       | -         |
-| HeightStep       | MAV_CMD_USER_4 31013 | height [m]    | -            | -       | -       | -         |
+| event            | command        | param1 .. param4                              | z           |
+|------------------|----------------|-----------------------------------------------|-------------|
+| AttitudeStep     | USER_1 (31010) | roll, pitch, yaw [deg], -                     | -           |
+| RollPulses       | USER_2 (31011) | amplitude [deg], width [s], count, gap [s]    | alternate   |
+| AdaptationSwitch | USER_3 (31012) | enabled 0/1, -, -, -                          | -           |
+| HeightStep       | USER_4 (31013) | height [m], -, -, -                           | -           |
 
 Angles travel in degrees (as in mission files) and are held in radians here; durations travel
 in seconds as float32 and are rounded to whole microseconds on decoding.
@@ -97,7 +97,7 @@ class MissionItemFields(NamedTuple):
 
 
 def _us(seconds: float) -> int:
-    return int(round(seconds * 1e6))
+    return round(seconds * 1e6)
 
 
 def encode_event(event: ControllerEvent) -> MissionItemFields:
@@ -146,7 +146,7 @@ def decode_event(item: MissionItemFields) -> ControllerEvent:
     if cmd == MAV_CMD_USER_1:
         return AttitudeStep(x, math.radians(p1), math.radians(p2), math.radians(p3))
     if cmd == MAV_CMD_USER_2:
-        count = int(round(p3))
+        count = round(p3)
         if count < 1 or p2 <= 0 or p4 < 0:
             raise EventError(
                 f"roll pulses at {x} µs: count {p3} (>= 1), width {p2} s (> 0), gap {p4} s (>= 0)"
