@@ -1,0 +1,66 @@
+"""``quadhil bench``: every speed figure of the rig in one run, each beside its reference.
+
+Each package contributes ``<package>.bench.run(quick: bool) -> dict[str, float]``; this
+module runs them in order, prints a table and, with ``--json``, one JSON object with every
+key. Figures are measured side by side in the same run because these machines are noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+import time
+
+PARTS: tuple[tuple[str, str], ...] = (
+    ("bridge", "hil_bridge.bench"),
+    ("plant", "plant.bench"),
+    ("controller", "controller.bench"),
+    ("sitl", "missions.bench_sitl"),
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--quick", action="store_true", help="fewer repetitions (for a smoke test)"
+    )
+    parser.add_argument(
+        "--only",
+        choices=[name for name, _ in PARTS],
+        action="append",
+        help="run only this part (repeatable)",
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    figures: dict[str, float] = {}
+    failed: list[str] = []
+    for name, module_name in PARTS:
+        if args.only and name not in args.only:
+            continue
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name == module_name:
+                print(f"bench: part {name!r} not available ({module_name})", file=sys.stderr)
+                continue
+            raise
+        t0 = time.perf_counter()
+        print(f"bench: {name} ...", file=sys.stderr, flush=True)
+        try:
+            part = module.run(quick=args.quick)
+        except Exception as exc:  # a failed part is reported, the others still run
+            print(f"bench: part {name} failed: {exc!r}", file=sys.stderr)
+            failed.append(name)
+            continue
+        print(f"bench: {name} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+        figures.update(part)
+    if args.json:
+        print(json.dumps(figures, indent=2, sort_keys=True))
+    else:
+        width = max((len(k) for k in figures), default=10)
+        for key, value in figures.items():
+            print(f"{key:<{width}}  {value:12.3f}")
+    return 1 if failed else 0
