@@ -1,0 +1,291 @@
+"""Flight metrics from a run's telemetry (DESIGN §7 ``metrics.json``): pure functions.
+
+Everything is computed from the logged true attitude (``true_q*``), the trajectory
+generator's command q_c (``cmd_q*``), the reference q_r (``ref_q*``) and the mission's events:
+
+* tracking error: geodesic angle ‖q⁻¹ q_c‖ and ‖q⁻¹ q_r‖ (paper eq. 6) in degrees, RMS and
+  max, over the whole flight and over each segment between adaptation switches;
+* each reference step of the roll pulses: rise time to 90 % of the step, overshoot in % of the
+  step, both on the true roll angle;
+* each pulse: RMS and max error against q_c over its window (width + min(gap, width), i.e.
+  0.7 s for the paper's 0.35 s pulses);
+* each payload event: the steady roll / pitch offset and tilt against the reference;
+* each adaptation switch: tilt before, the time until the tilt stays below 1°, steady tilt;
+* hover offset before the first event; rotor saturation.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from missions.attitude_arrays import angle_between_deg
+
+STEP_THRESHOLD_DEG = 0.5  # a change of the reference roll larger than this is a step
+SETTLE_AFTER_EVENT_S = 2.0  # steady windows start this long after an event
+U_SATURATED = 0.995  # an ESC command at or above this is a saturated rotor
+
+
+class Telemetry:
+    """Column arrays of a ``telemetry.csv`` (one row per control tick)."""
+
+    def __init__(self, columns: Mapping[str, np.ndarray]):
+        self._c = {k: np.asarray(v) for k, v in columns.items()}
+        n = {len(v) for v in self._c.values()}
+        if len(n) > 1:
+            raise ValueError(f"telemetry columns of different lengths: {sorted(n)}")
+        self.n = n.pop() if n else 0
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> Telemetry:
+        with open(path, newline="", encoding="ascii") as f:
+            reader = csv.reader(f)
+            header = next(reader)
+            rows = [r for r in reader if len(r) == len(header)]
+        data = np.array(rows, dtype=float).reshape(-1, len(header))
+        return cls({name: data[:, i] for i, name in enumerate(header)})
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._c
+
+    def column(self, name: str) -> np.ndarray:
+        try:
+            return self._c[name]
+        except KeyError:
+            raise KeyError(f"telemetry has no column {name!r}") from None
+
+    def quat(self, prefix: str) -> np.ndarray:
+        """(N, 4) quaternion from columns ``{prefix}qw .. {prefix}qz``."""
+        return np.stack([self.column(f"{prefix}q{c}") for c in "wxyz"], axis=-1)
+
+    @property
+    def t_s(self) -> np.ndarray:
+        return self.column("t_s")
+
+    def names(self) -> list[str]:
+        return list(self._c)
+
+
+@dataclass(frozen=True)
+class Step:
+    """A step of the roll reference: at ``t_s`` from ``from_deg`` to ``to_deg``."""
+
+    index: int
+    t_s: float
+    from_deg: float
+    to_deg: float
+
+
+def find_roll_steps(tel: Telemetry) -> list[Step]:
+    ref = tel.column("ref_roll_deg")
+    jumps = np.nonzero(np.abs(np.diff(ref)) > STEP_THRESHOLD_DEG)[0] + 1
+    return [Step(int(i), float(tel.t_s[i]), float(ref[i - 1]), float(ref[i])) for i in jumps]
+
+
+def step_response(tel: Telemetry, step: Step, end_index: int) -> dict[str, float | None]:
+    """Rise time (to 90 %) and overshoot (% of the step) of the true roll over one step."""
+    roll = tel.column("true_roll_deg")[step.index : end_index]
+    t = tel.t_s[step.index : end_index]
+    delta = step.to_deg - step.from_deg
+    progress = (roll - step.from_deg) / delta
+    reached = np.nonzero(progress >= 0.9)[0]
+    rise = float(t[reached[0]] - step.t_s) if len(reached) else None
+    overshoot = max(0.0, float(progress.max() - 1.0) * 100.0) if len(progress) else None
+    return {"rise_time_s": rise, "overshoot_pct": overshoot}
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if len(x) else float("nan")
+
+
+def _window(t: np.ndarray, t0: float, t1: float) -> slice:
+    i0 = int(np.searchsorted(t, t0 - 1e-9))
+    i1 = int(np.searchsorted(t, t1 - 1e-9))
+    return slice(i0, i1)
+
+
+def _err_stats(err: np.ndarray, sl: slice, prefix: str) -> dict[str, float]:
+    e = err[sl]
+    return {f"rms_{prefix}_deg": _rms(e), f"max_{prefix}_deg": float(e.max()) if len(e) else
+            float("nan")}
+
+
+def tilt_error_deg(tel: Telemetry) -> np.ndarray:
+    """Angle between the true body z axis and the reference body z axis [deg] (yaw ignored)."""
+    def z_axis(q: np.ndarray) -> np.ndarray:
+        w, x, y, z = q.T
+        return np.stack((2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)), -1)
+
+    za, zr = z_axis(tel.quat("true_")), z_axis(tel.quat("ref_"))
+    cos = np.clip(np.sum(za * zr, axis=-1), -1.0, 1.0)
+    return np.degrees(np.arccos(cos))
+
+
+def compute_metrics(tel: Telemetry, mission: Any, *, extra: Mapping[str, Any] | None = None
+                    ) -> dict[str, Any]:
+    """All metrics of one flight as a JSON-ready dict.
+
+    tel : the flight's telemetry from flight start. mission : ``missions.mission_file.Mission``
+    (its events give the pulse windows and the payload / adaptation switch times).
+    extra : run figures to include as they are (real-time factor, link counters ...).
+    """
+    from controller.events import AdaptationSwitch, RollPulses
+    from plant.events import AttachPayload, DetachPayload
+
+    t = tel.t_s
+    true_q = tel.quat("true_")
+    err_cmd = angle_between_deg(true_q, tel.quat("cmd_"))
+    err_ref = angle_between_deg(true_q, tel.quat("ref_"))
+    tilt_err = tilt_error_deg(tel)
+    end_s = float(t[-1]) if len(t) else 0.0
+
+    events = sorted(
+        [*mission.plant_events, *mission.controller_events], key=lambda e: e.t_us
+    )
+    event_times = [e.t_us * 1e-6 for e in events]
+
+    def next_event_after(t0: float) -> float:
+        later = [x for x in event_times if x > t0 + 1e-9]
+        return min(later) if later else end_s
+
+    out: dict[str, Any] = {"mission": mission.name, "flight_s": end_s, "ticks": tel.n}
+    out["tracking"] = {
+        "all": {**_err_stats(err_cmd, slice(None), "vs_cmd"),
+                **_err_stats(err_ref, slice(None), "vs_ref")},
+        "segments": [],
+    }
+    switches = [e for e in mission.controller_events if isinstance(e, AdaptationSwitch)]
+    bounds = [0.0] + [s.t_us * 1e-6 for s in switches] + [end_s]
+    adaptive_now = bool(mission.controller.get("ADAPTIVE", False))
+    for i in range(len(bounds) - 1):
+        if i > 0:
+            adaptive_now = switches[i - 1].enabled
+        sl = _window(t, bounds[i], bounds[i + 1])
+        out["tracking"]["segments"].append({
+            "t0_s": bounds[i], "t1_s": bounds[i + 1],
+            "adaptive": adaptive_now,
+            **_err_stats(err_cmd, sl, "vs_cmd"), **_err_stats(err_ref, sl, "vs_ref"),
+        })
+
+    adaptive_col = tel.column("adaptive") if "adaptive" in tel else np.zeros(tel.n)
+    steps = find_roll_steps(tel)
+    out["steps"] = []
+    for k, step in enumerate(steps):
+        end_index = steps[k + 1].index if k + 1 < len(steps) else tel.n
+        resp = step_response(tel, step, end_index)
+        out["steps"].append({
+            "t_s": step.t_s, "from_deg": step.from_deg, "to_deg": step.to_deg,
+            "adaptive": bool(adaptive_col[step.index]), **resp,
+        })
+
+    out["pulses"] = []
+    for ev in mission.controller_events:
+        if not isinstance(ev, RollPulses):
+            continue
+        width_s, gap_s = ev.width_us * 1e-6, ev.gap_us * 1e-6
+        window_s = width_s + min(gap_s, width_s) if gap_s > 0 else width_s
+        for k in range(ev.count):
+            t0 = ev.t_us * 1e-6 + k * (width_s + gap_s)
+            sl = _window(t, t0, min(t0 + window_s, end_s))
+            i0 = sl.start if sl.start < tel.n else tel.n - 1
+            out["pulses"].append({
+                "t_s": t0, "window_s": window_s,
+                "sign": 1 if (not ev.alternate or k % 2 == 0) else -1,
+                "adaptive": bool(adaptive_col[i0]) if tel.n else False,
+                **_err_stats(err_cmd, sl, "vs_cmd"),
+            })
+
+    out["payload_events"] = []
+    for ev in mission.plant_events:
+        if not isinstance(ev, AttachPayload | DetachPayload):
+            continue
+        t0 = ev.t_us * 1e-6
+        t1 = next_event_after(t0)
+        sl = _window(t, t0 + min(SETTLE_AFTER_EVENT_S, 0.5 * (t1 - t0)), t1)
+        roll_off = tel.column("true_roll_deg")[sl] - tel.column("ref_roll_deg")[sl]
+        pitch_off = tel.column("true_pitch_deg")[sl] - tel.column("ref_pitch_deg")[sl]
+        out["payload_events"].append({
+            "t_s": t0, "action": "attach_payload" if isinstance(ev, AttachPayload)
+            else "detach_payload",
+            "window_s": [float(t[sl][0]) if len(t[sl]) else None, t1],
+            "offset_roll_deg": float(np.mean(roll_off)) if len(roll_off) else None,
+            "offset_pitch_deg": float(np.mean(pitch_off)) if len(pitch_off) else None,
+            "tilt_deg": float(np.mean(tilt_err[sl])) if len(roll_off) else None,
+        })
+
+    out["adaptation_events"] = []
+    for ev in switches:
+        t0 = ev.t_us * 1e-6
+        t1 = next_event_after(t0)
+        before = _window(t, max(0.0, t0 - 1.0), t0)
+        after = _window(t, t0, t1)
+        tilt_after = tilt_err[after]
+        above = np.nonzero(tilt_after >= 1.0)[0]
+        if not len(tilt_after):
+            below_1 = None
+        elif not len(above):
+            below_1 = 0.0
+        elif above[-1] + 1 < len(tilt_after):
+            below_1 = float(t[after][above[-1] + 1] - t0)
+        else:
+            below_1 = None  # never stays below 1 deg before the next event
+        steady = _window(t, t0 + min(SETTLE_AFTER_EVENT_S, 0.5 * (t1 - t0)), t1)
+        out["adaptation_events"].append({
+            "t_s": t0, "enabled": ev.enabled,
+            "tilt_before_deg": float(np.mean(tilt_err[before])) if len(tilt_err[before])
+            else None,
+            "time_to_tilt_below_1deg_s": below_1,
+            "steady_tilt_mean_deg": float(np.mean(tilt_err[steady])) if len(tilt_err[steady])
+            else None,
+            "steady_tilt_max_deg": float(np.max(tilt_err[steady])) if len(tilt_err[steady])
+            else None,
+        })
+
+    first_event = event_times[0] if event_times else end_s
+    hover = _window(t, min(0.5, first_event / 2), first_event)
+    out["hover"] = {
+        "window_s": [float(t[hover][0]) if len(t[hover]) else None, first_event],
+        "offset_roll_deg": float(np.mean(tel.column("true_roll_deg")[hover]))
+        if len(t[hover]) else None,
+        "offset_pitch_deg": float(np.mean(tel.column("true_pitch_deg")[hover]))
+        if len(t[hover]) else None,
+    }
+
+    if all(f"u{i}" in tel for i in range(1, 5)):
+        u = np.stack([tel.column(f"u{i}") for i in range(1, 5)], -1)
+        sat = np.any(u >= U_SATURATED, axis=-1)
+        out["rotor_saturation_pct"] = float(100.0 * np.mean(sat)) if tel.n else 0.0
+        out["u_max"] = float(u.max()) if tel.n else None
+    if extra:
+        out.update(extra)
+    return _finite(out)
+
+
+def summarize_steps(steps: Sequence[Mapping[str, Any]], *, adaptive: bool | None = None
+                    ) -> dict[str, float | None]:
+    """Worst rise time and overshoot over the steps (optionally only with/without adaptation)."""
+    sel = [s for s in steps if adaptive is None or s["adaptive"] == adaptive]
+    rises = [s["rise_time_s"] for s in sel if s["rise_time_s"] is not None]
+    overs = [s["overshoot_pct"] for s in sel if s["overshoot_pct"] is not None]
+    return {
+        "steps": len(sel),
+        "rise_time_max_s": max(rises) if len(rises) == len(sel) and rises else None,
+        "overshoot_max_pct": max(overs) if overs else None,
+    }
+
+
+def _finite(obj: Any) -> Any:
+    """NaN and inf become None, so metrics.json is strict JSON."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
