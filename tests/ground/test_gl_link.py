@@ -1,0 +1,83 @@
+"""The link around the protocols: garbage, unknown messages, PING, configuration errors."""
+
+from __future__ import annotations
+
+import pytest
+from ground_fakes import FakeVehicle
+from ground_rig import acks, command_long
+from pymavlink.dialects.v20 import common as mav
+
+from controller.ground_link import GroundLink
+
+
+def test_garbage_is_counted_and_skipped(rig):
+    # GIVEN a datagram of garbage and one with a corrupted CRC
+    good = command_long(400, 1.0).pack(mav.MAVLink(None, srcSystem=245, srcComponent=190))
+    bad = bytearray(good)
+    bad[-1] ^= 0xFF
+    rig.gcs.send_raw(b"\xfd\x09 this is not mavlink at all \x00\x01")
+    rig.gcs.send_raw(bytes(bad))
+    rig.run(0.005)
+    # WHEN a good command follows
+    out = rig.exchange(command_long(400, 1.0))
+    # THEN the bad frames were counted, nothing executed for them, the good one handled
+    assert rig.gl.counters.bad_frames >= 2
+    assert acks(out, 400) == [0] and rig.vehicle.count("arm") == 1
+
+
+def test_an_unknown_message_type_is_counted(rig):
+    # GIVEN a message the vehicle has no use for (MANUAL_CONTROL)
+    rig.exchange(mav.MAVLink_manual_control_message(1, 0, 0, 500, 0, 0))
+    # THEN it is counted as unknown
+    assert rig.gl.counters.unknown == 1
+
+
+def test_ping_requests_are_answered_to_the_sender(rig):
+    # GIVEN a PING request (target 0)
+    out = rig.exchange(mav.MAVLink_ping_message(123456, 7, 0, 0))
+    pong = rig.gcs.of_type("PING", out)
+    # THEN the answer carries the same time and seq, addressed to the sender
+    assert [(p.time_usec, p.seq, p.target_system, p.target_component) for p in pong] == [
+        (123456, 7, 245, 190)]
+
+
+def test_the_ground_peer_is_counted_while_it_speaks(rig):
+    # GIVEN a GCS heartbeat
+    rig.exchange(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3))
+    during = rig.gl.counters.ground_peers
+    # WHEN it stays silent for 6 s
+    rig.run(6.0, dt_s=0.01)
+    # THEN it counted as a peer, then no longer
+    assert (during, rig.gl.counters.ground_peers) == (1, 0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"urls": ["tcp:127.0.0.1:5760"]}, "udpout:HOST:PORT"),
+        ({"urls": ["udpout:127.0.0.1:99999"]}, "port 99999"),
+        ({"urls": "udpout:127.0.0.1:14540"}, "non-empty list"),
+        ({"heartbeat_hz": 0.5}, "heartbeat_hz"),
+        ({"stream_hz": {24: 5.0}}, "message id 24"),
+        ({"stream_hz": {30: 5000.0}}, "faster than the 1 kHz"),
+        ({"offboard_timeout_s": 0.0}, "offboard_timeout_s"),
+        ({"system_id": 0}, "system_id"),
+    ],
+)
+def test_bad_configuration_is_refused_naming_it(kwargs, match):
+    # GIVEN a configuration mistake
+    args = {"urls": ["udpout:127.0.0.1:14999"], **kwargs}
+    urls = args.pop("urls")
+    # THEN the constructor raises ValueError naming the option and value
+    with pytest.raises(ValueError, match=match):
+        GroundLink(urls, FakeVehicle(), **args).close()
+
+
+def test_close_is_idempotent():
+    # GIVEN an open ground link
+    gl = GroundLink(["udpout:127.0.0.1:14999"], FakeVehicle())
+    # WHEN closed twice
+    gl.close()
+    gl.close()
+    # THEN nothing fails and the URL is still reported
+    assert gl.urls == ["udpout:127.0.0.1:14999"]
