@@ -107,14 +107,27 @@ class _Counters:
 
 
 class Streams:
-    """Periodic messages: message id -> rate [Hz] (0 = only on request) and next due time."""
+    """Periodic messages: message id -> rate [Hz] (0 = only on request) and next due time.
 
-    def __init__(self, rates_hz: Mapping[int, float]) -> None:
+    The streams start ``STAGGER_S`` apart, so that the 50 Hz group is spread over successive
+    ``service()`` calls instead of landing in one. A stream of several messages (``parts``:
+    NAMED_VALUE_FLOAT has one per estimate) sends one of them per occurrence, at ``parts``
+    times its rate, so each message still goes out at the stream's rate.
+    """
+
+    STAGGER_S = 1e-3
+
+    def __init__(self, rates_hz: Mapping[int, float], parts: Mapping[int, int]) -> None:
         self._default = dict(rates_hz)
         self._rate: dict[int, float] = dict(rates_hz)
-        self._due: dict[int, float] = {}
-        for msg_id, hz in rates_hz.items():
-            self._due[msg_id] = -_INF if hz > 0 else _INF
+        self._parts = dict(parts)
+        self._due: dict[int, float] = {msg_id: -_INF for msg_id in rates_hz}
+        self._started = False
+
+    def _start(self, now_s: float) -> None:
+        self._started = True
+        for k, (msg_id, hz) in enumerate(self._rate.items()):
+            self._due[msg_id] = now_s + k * self.STAGGER_S if hz > 0 else _INF
 
     def __contains__(self, msg_id: int) -> bool:
         return msg_id in self._rate
@@ -130,14 +143,21 @@ class Streams:
         self.set_rate(msg_id, self._default[msg_id], now_s)
 
     def take_due(self, now_s: float) -> list[int]:
-        """Ids due at ``now_s``; their next time is one period on (no catch-up bursts)."""
+        """Ids due at ``now_s``, each then due one period on. After a stall of the loop a
+        stream that missed a whole period is not sent at once but at the next time of its
+        own phase, so the streams stay staggered (no burst after a stall)."""
+        if not self._started:
+            self._start(now_s)
         out = []
         for msg_id, due in self._due.items():
             if now_s >= due:
-                out.append(msg_id)
-                period = 1.0 / self._rate[msg_id]
+                period = 1.0 / (self._rate[msg_id] * self._parts.get(msg_id, 1))
                 nxt = due + period
-                self._due[msg_id] = nxt if nxt > now_s else now_s + period
+                if nxt <= now_s:
+                    self._due[msg_id] = due + period * (math.floor((now_s - due) / period) + 1)
+                    continue
+                out.append(msg_id)
+                self._due[msg_id] = nxt
         return out
 
     def next_due(self) -> float:
@@ -231,7 +251,8 @@ class GroundLink:
         self.component_id = component_id
         self.home = home
         self.c = _Counters()
-        self.streams = Streams(rates)
+        self.streams = Streams(rates, {tm.NAMED_VALUE_FLOAT: len(tm.ESTIMATE_NAMES)})
+        self._estimate_index = 0  # the next NAMED_VALUE_FLOAT of the round robin
         self.offboard = Offboard(_check_positive("offboard_timeout_s", offboard_timeout_s))
         self.commands = CommandHandler(
             self, dedupe_s=_check_positive("command_dedupe_s", command_dedupe_s)
@@ -356,6 +377,11 @@ class GroundLink:
             if tel is None:
                 tel = self.vehicle.telemetry()
             for msg_id in due:
+                if msg_id == tm.NAMED_VALUE_FLOAT:  # one estimate per occurrence
+                    i = self._estimate_index
+                    self._estimate_index = (i + 1) % len(tm.ESTIMATE_NAMES)
+                    self.broadcast(tm.named_estimate(tel, i))
+                    continue
                 for msg in self._build(msg_id, tel, now_s):
                     self.broadcast(msg)
         self.mission.on_timer(now_s)

@@ -265,6 +265,12 @@ def named_estimates(tel: VehicleTelemetry) -> list[mav.MAVLink_named_value_float
     return [cls(ms, name, v) for name, v in zip(_ESTIMATE_NAMES_B, values)]
 
 
+def named_estimate(tel: VehicleTelemetry, i: int) -> mav.MAVLink_named_value_float_message:
+    """The ``i``-th NAMED_VALUE_FLOAT of ``named_estimates`` alone."""
+    values = (*tel.theta_hat, *tel.lambda_hat, *tel.tau_d_hat)
+    return mav.MAVLink_named_value_float_message(_ms(tel.t_us), _ESTIMATE_NAMES_B[i], values[i])
+
+
 def named_adaptive(tel: VehicleTelemetry) -> mav.MAVLink_named_value_int_message:
     return mav.MAVLink_named_value_int_message(
         _ms(tel.t_us), ADAPTIVE_NAME.encode(), int(tel.adaptive)

@@ -291,3 +291,16 @@ def test_status_text_refuses_a_bad_severity(rig):
 
     with pytest.raises(ValueError, match="severity 9"):
         rig.gl.status_text(9, "x")
+
+
+def test_streams_are_staggered_so_no_call_sends_a_burst(rig):
+    # GIVEN the default streams (four at 50 Hz, nine estimates at 10 Hz, ...)
+    rig.run(0.5)
+    # WHEN 2 s of 1 kHz service calls run, including a 0.3 s stall of the loop
+    per_call = []
+    for k in range(2000):
+        rig.now_s += 0.3 if k == 1000 else 1e-3
+        rig.gl.service(rig.now_s)
+        per_call.append(len(rig.gcs.poll()))
+    # THEN no call sends more than 2 messages (on this link), before or after the stall
+    assert max(per_call) <= 2, sorted(per_call)[-5:]
