@@ -55,7 +55,8 @@ _INF = math.inf
 class GroundLinkCounters:
     """A snapshot of the ground link's counters (``GroundLink.counters``).
 
-    frames_in/out, bytes_out, bad_frames (CRC/garbage), send_errors: all links summed.
+    frames_in/out, bytes_out, bad_frames (CRC/garbage), signature_rejects (unsigned or badly
+    signed frames with a signing key), send_errors: all links summed.
     unknown: messages of a type the ground link does not handle; not_for_us: addressed to
     another system/component; unexpected: out-of-protocol frames (an item nobody asked
     for, a HIL record). commands*: received / duplicates re-ACKed / UNSUPPORTED / refused.
@@ -69,6 +70,7 @@ class GroundLinkCounters:
     frames_out: int = 0
     bytes_out: int = 0
     bad_frames: int = 0
+    signature_rejects: int = 0
     send_errors: int = 0
     unknown: int = 0
     not_for_us: int = 0
@@ -92,7 +94,9 @@ class GroundLinkCounters:
     ground_peers: int = 0
 
 
-_LINK_FIELDS = ("frames_in", "frames_out", "bytes_out", "bad_frames", "send_errors")
+_LINK_FIELDS = (
+    "frames_in", "frames_out", "bytes_out", "bad_frames", "signature_rejects", "send_errors"
+)
 _OWN_FIELDS = tuple(
     f.name for f in fields(GroundLinkCounters) if f.name not in _LINK_FIELDS + ("ground_peers",)
 )
@@ -196,6 +200,8 @@ class GroundLink:
     max_mission_items : largest mission accepted (larger: MISSION_ACK NO_SPACE).
     params_per_service : PARAM_VALUEs sent per ``service()`` call while a list is streamed.
     home : the start point for HOME_POSITION (default: PX4 SITL's home, the plant's origin).
+    signing_key : 32-byte MAVLink 2 secret key: sign everything sent, drop (and count)
+        unsigned or badly signed frames (MAVSDK cannot sign; QGC and MAVProxy can).
     """
 
     def __init__(
@@ -215,6 +221,7 @@ class GroundLink:
         max_mission_items: int = 1000,
         params_per_service: int = 8,
         home: tm.Home = tm.DEFAULT_HOME,
+        signing_key: bytes | None = None,
     ) -> None:
         if isinstance(urls, str) or not urls:
             raise ValueError(f"GroundLink urls: {urls!r} must be a non-empty list of URLs")
@@ -266,7 +273,9 @@ class GroundLink:
         )
         try:
             for url in urls:
-                self._links.append(MavutilLink(url, system_id=system_id, component_id=component_id))
+                self._links.append(MavutilLink(
+                    url, system_id=system_id, component_id=component_id, signing_key=signing_key
+                ))
         except Exception:
             self.close()
             raise

@@ -14,6 +14,11 @@ the same sender with the same id and the same parameters within ``dedupe_s`` of 
 copy is re-ACKed with the first result and not executed again; a command with the same id
 and other parameters (arm then disarm) replaces the remembered one. Queries (510, 512, 520)
 are always answered again: their only effect is to send data.
+
+The window (default 2 s: MAVSDK's copies come 0.5, 1.0 and 1.5 s after the first) is the
+one thing that tells a copy from a new request, since MAVSDK's copies are identical. So the
+same command deliberately repeated inside it (arming again 1 s after the core disarmed
+itself) is taken for a copy and answered with the first result without being executed.
 """
 
 from __future__ import annotations

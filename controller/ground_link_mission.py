@@ -261,7 +261,7 @@ class MissionProtocol:
         result = vehicle.load_mission(list(up.events))
         if result.accepted:
             self._events = list(up.events)
-            if up.current_flag:
+            if up.current_flag not in (None, 0):  # uploaded with another item current
                 vehicle.set_mission_current(up.current_flag)
         self._finish(link, peer, result)
 

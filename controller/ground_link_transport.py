@@ -8,6 +8,9 @@ Temporary: it stands in for ``hil_bridge``'s ``MavLink(open_transport(url), ...)
 URLs follow mavutil: ``udpout:HOST:PORT`` (we send first, replies come back to our source
 port: the MAVSDK setup of ``notes/mavsdk.md`` §1) and ``udpin:HOST:PORT`` (we listen and
 answer whoever spoke last). Any other scheme is an error naming the URL.
+
+With a ``signing_key`` (32 bytes) every frame sent is signed (MAVLink 2 signing) and
+unsigned or badly signed frames received are dropped and counted (``signature_rejects``).
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ class TransportCounters:
     frames_out: int = 0
     bytes_out: int = 0
     bad_frames: int = 0
+    signature_rejects: int = 0
     send_errors: int = 0
 
 
@@ -53,13 +57,21 @@ def _check_url(url: str) -> tuple[str, str, int]:
 class MavutilLink:
     """One MAVLink 2 endpoint for ground software (sysid/compid of the vehicle)."""
 
-    def __init__(self, url: str, *, system_id: int, component_id: int) -> None:
+    def __init__(
+        self, url: str, *, system_id: int, component_id: int, signing_key: bytes | None = None
+    ) -> None:
         _check_url(url)
+        if signing_key is not None and (
+            not isinstance(signing_key, bytes) or len(signing_key) != 32
+        ):
+            raise ValueError("ground link signing_key: must be 32 bytes (MAVLink 2 secret key)")
         self.url = url
         self._conn = mavutil.mavlink_connection(
             url, source_system=system_id, source_component=component_id, autoreconnect=False
         )
         self._conn.mav.robust_parsing = True  # bad frames come back as MAVLink_bad_data
+        if signing_key is not None:
+            self._conn.setup_signing(signing_key, sign_outgoing=True)
         self.counters = TransportCounters()
 
     def fileno(self) -> int:
@@ -92,7 +104,10 @@ class MavutilLink:
             if msg is None:
                 break
             if msg.get_type() == "BAD_DATA":
-                self.counters.bad_frames += 1
+                if "signature" in str(getattr(msg, "reason", "")):
+                    self.counters.signature_rejects += 1
+                else:
+                    self.counters.bad_frames += 1
                 continue
             self.counters.frames_in += 1
             out.append(msg)

@@ -81,3 +81,22 @@ def test_close_is_idempotent():
     gl.close()
     # THEN nothing fails and the URL is still reported
     assert gl.urls == ["udpout:127.0.0.1:14999"]
+
+
+def test_with_a_signing_key_unsigned_frames_are_dropped_and_signed_ones_served(rig_factory):
+    # GIVEN a ground link with a MAVLink 2 signing key, and a GCS that knows it
+    import os
+    import time
+
+    key = os.urandom(32)
+    rig = rig_factory(signing_key=key)
+    unsigned = rig.exchange(command_long(400, 1.0))
+    sig = rig.gcs.mav.signing
+    sig.secret_key, sig.sign_outgoing, sig.link_id = key, True, 0
+    sig.timestamp = int((time.time() - 1420070400) * 100000)
+    signed = rig.exchange(command_long(400, 1.0))
+    raw = [m.get_msgbuf() for m in signed if m.get_type() == "COMMAND_ACK"]
+    # THEN the unsigned arm is dropped and counted; the signed one is ACKed, signed
+    assert acks(unsigned, 400) == [] and rig.gl.counters.signature_rejects == 1
+    assert acks(signed, 400) == [0] and rig.vehicle.count("arm") == 1
+    assert raw and raw[0][2] & 0x01  # incompat_flags: MAVLINK_IFLAG_SIGNED
