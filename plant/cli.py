@@ -1,0 +1,167 @@
+"""``quadhil plant``: the simulator process, a PyBullet quadrotor serving the HIL link.
+
+    quadhil plant --hil tcpin:127.0.0.1:4560 --mission missions/data/flight_test_2.toml
+    quadhil plant --px4                       # for a PX4 SITL (none_iris): TCP 4560, 250 Hz,
+                                              # px4 policy, quad-X order, ground start
+
+The plant is the server of the link (PX4 convention) and the clock master. Command-line
+values override the mission file's; without a mission the defaults of DESIGN §5 fly. At the
+end it prints how the run ended and the link counters. Exit status 0 when the run ended as
+planned (mission duration reached, or the peer left when no duration was set).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from plant.params import GEOMETRIES
+from plant.setup import STARTS
+
+DEFAULT_HIL = "tcpin:127.0.0.1:4560"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    p = parser
+    p.add_argument("--hil", default=None, metavar="URL",
+                   help=f"link to serve: tcpin:HOST:PORT, udpin:HOST:PORT, DEVICE,BAUD "
+                        f"(default {DEFAULT_HIL})")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default=None,
+                   help="lockstep (one tick per reply, default) or realtime (wall clock, "
+                        "zero-order hold)")
+    p.add_argument("--policy", choices=("strict", "px4"), default=None,
+                   help="lockstep wait: strict (a missing reply is an error, default) or px4 "
+                        "(hold the last command after --hold-timeout-s)")
+    p.add_argument("--rate-hz", type=int, default=None,
+                   help="HIL_SENSOR rate (default 1000; 250 for PX4); physics runs at >= 1 kHz")
+    p.add_argument("--geometry", choices=GEOMETRIES, default=None,
+                   help="motor order and spin: paper (default) or px4_quad_x")
+    p.add_argument("--mission", default=None, metavar="FILE",
+                   help="mission file (TOML): vehicle, sensors, start, events, duration, seed")
+    p.add_argument("--seed", type=int, default=None, help="noise seed (default 0)")
+    p.add_argument("--duration-s", type=float, default=None,
+                   help="end after this much mission time (default: mission's, else no limit)")
+    p.add_argument("--start", choices=STARTS, default=None,
+                   help="hover at --start-height-m (default) or rest on the ground")
+    p.add_argument("--start-height-m", type=float, default=None, help="hover start height")
+    p.add_argument("--physics-substeps", type=int, default=None,
+                   help="physics steps per tick (default: enough for 1 kHz physics)")
+    p.add_argument("--log", default=None, metavar="plant.csv", help="write the per-tick truth log")
+    p.add_argument("--tlog", default=None, metavar="flight.tlog",
+                   help="write every frame of the HIL link (MAVLink tlog)")
+    p.add_argument("--signing-key", default=None, metavar="KEY",
+                   help="MAVLink 2 signing: 64 hex digits or a key file")
+    p.add_argument("--reply-timeout-s", type=float, default=2.0,
+                   help="strict: wait this long for a reply before stopping (default 2)")
+    p.add_argument("--hold-timeout-s", type=float, default=0.01,
+                   help="px4: wait this long before holding the last command (default 0.01)")
+    p.add_argument("--boot-timeout-s", type=float, default=120.0,
+                   help="give up when no peer or no first reply within this time (default 120)")
+    p.add_argument("--link-loss-s", type=float, default=0.5,
+                   help="realtime: stop the rotors after this much silence (default 0.5)")
+    p.add_argument("--px4", action="store_true",
+                   help="defaults for a PX4 SITL: --policy px4 --rate-hz 250 "
+                        "--geometry px4_quad_x --start ground")
+    p.add_argument("--gui", action="store_true", help="show the PyBullet GUI (needs a display)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def build_setup(args: argparse.Namespace):
+    """The ``PlantSetup`` of the mission (if any) with the command-line overrides."""
+    from plant.setup import PlantSetup
+
+    if args.mission:
+        from missions.mission_file import load_mission
+
+        base = load_mission(args.mission).plant_setup()
+    else:
+        base = PlantSetup()
+    px4 = {"rate_hz": 250, "geometry": "px4_quad_x", "start": "ground"} if args.px4 else {}
+    over = {
+        "rate_hz": args.rate_hz,
+        "geometry": args.geometry,
+        "seed": args.seed,
+        "duration_s": args.duration_s,
+        "start": args.start,
+        "start_height_m": args.start_height_m,
+        "physics_substeps": args.physics_substeps,
+    }
+    values = {f: getattr(base, f) for f in base.__dataclass_fields__}
+    if not args.mission:
+        values.update(px4)
+    values.update({k: v for k, v in over.items() if v is not None})
+    return PlantSetup(**values)
+
+
+def main(args: argparse.Namespace) -> int:
+    from hil_bridge.link import MavLink
+    from hil_bridge.lockstep import LockstepTimeout
+    from hil_bridge.transport import open_transport
+    from plant.simulator import Simulator
+    from plant.simulator_link import PlantLoop, PlantRunError, print_summary
+
+    for name in ("reply_timeout_s", "hold_timeout_s", "boot_timeout_s", "link_loss_s"):
+        value = getattr(args, name)
+        if not math.isfinite(value) or value <= 0:
+            print(f"quadhil plant: --{name.replace('_', '-')} = {value!r} must be > 0",
+                  file=sys.stderr)
+            return 2
+    try:
+        setup = build_setup(args)
+    except (ValueError, TypeError, OSError) as exc:
+        print(f"quadhil plant: {exc}", file=sys.stderr)
+        return 2
+    policy = args.policy or ("px4" if args.px4 else "strict")
+    mode = args.mode or "lockstep"
+    url = args.hil or DEFAULT_HIL
+    if mode == "lockstep" and policy == "px4" and setup.rate_hz > 1000:
+        print("quadhil plant: note: PX4 expects 250 Hz sensor data", file=sys.stderr)
+    try:
+        transport = open_transport(url)
+    except (ValueError, OSError) as exc:
+        print(f"quadhil plant: cannot open --hil {url!r}: {exc}", file=sys.stderr)
+        return 2
+    try:
+        link = MavLink(transport, system_id=1, component_id=200, signing=args.signing_key,
+                       tlog_path=args.tlog)
+    except (ValueError, OSError) as exc:
+        transport.close()
+        print(f"quadhil plant: {exc}", file=sys.stderr)
+        return 2
+    sim = None
+    loop = None
+    status = 1
+    try:
+        sim = Simulator(setup, gui=args.gui)
+        loop = PlantLoop(
+            sim, link, mode=mode, policy=policy, reply_timeout_s=args.reply_timeout_s,
+            hold_timeout_s=args.hold_timeout_s, boot_timeout_s=args.boot_timeout_s,
+            link_loss_s=args.link_loss_s, log_path=args.log,
+            progress=None if args.quiet else sys.stderr,
+        )
+        if not args.quiet:
+            print(
+                f"plant: {mode} ({policy}) on {url}, {setup.rate_hz} Hz x "
+                f"{setup.substeps} physics steps, geometry {setup.geometry}, start "
+                f"{setup.start}, seed {setup.seed}, duration "
+                + (f"{setup.duration_s} s" if setup.duration_s else "unlimited"),
+                file=sys.stderr, flush=True,
+            )
+        result = loop.run()
+        print_summary(result, url)
+        status = 0
+    except (LockstepTimeout, PlantRunError) as exc:
+        print(f"quadhil plant: {exc}", file=sys.stderr)
+        if loop is not None:
+            print_summary(loop.result("error"), url)
+    except KeyboardInterrupt:
+        if loop is not None:
+            loop.close_log()
+            print_summary(loop.result("interrupted"), url)
+        raise
+    finally:
+        if sim is not None:
+            sim.close()
+        link.close()
+    return status

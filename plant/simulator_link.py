@@ -1,0 +1,430 @@
+"""The plant process loop: a ``Simulator`` served over the HIL link (DESIGN §2, architecture
+§3-4), in lockstep or in real time.
+
+    loop = PlantLoop(Simulator(setup), MavLink(open_transport(url), 1, 200), policy="px4")
+    result = loop.run()                    # blocking: wait for the peer, boot, fly, stop
+
+Lockstep: until the first actuator frame the frames are sent on the wall clock with the
+vehicle held still (``SimulatorEnd.boot``: strict re-sends tick 0, px4 lets held ticks run
+at ``rate_hz``); then exactly one tick per reply. ``strict`` stops with ``LockstepTimeout``
+naming the tick when a reply does not come within ``reply_timeout_s``; ``px4`` holds the
+last command after ``hold_timeout_s`` (Gazebo's 10 ms), so a slow or silent autopilot never
+deadlocks the plant. Real time: ticks are paced on the wall clock, the latest actuator
+frame is applied (zero-order hold), late and missing replies are counted, and after
+``link_loss_s`` of silence the rotors are stopped (a ``link lost`` line is printed).
+
+Single-threaded runs over the in-memory link interleave both ends by hand:
+``loop.send()`` (this tick's frames), the vehicle answers, ``loop.receive(0)`` (apply it);
+``run_memory`` does exactly that with a Python callable as the vehicle.
+
+``COMMAND_LONG`` SET_MESSAGE_INTERVAL (511) for HIL_STATE_QUATERNION (115) or HIL_GPS
+(113) changes that stream's rate and is acknowledged; other commands are acknowledged as
+unsupported. The ``plant.csv`` log (``PLANT_LOG_COLUMNS``) gets one row per simulated
+lockstep tick, boot ticks excluded.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, TextIO
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from hil_bridge.link import MavLink
+from hil_bridge.lockstep import LockstepTimeout, SimulatorEnd
+from hil_bridge.records import ActuatorFrame, GpsFrame, GroundTruthFrame, SensorFrame
+from hil_bridge.ticklog import TickLog
+from plant.setup import PlantSetup
+from plant.simulator import PLANT_LOG_COLUMNS, Simulator
+
+MODES = ("lockstep", "realtime")
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+_SLICE_S = 0.05
+
+
+class PlantRunError(RuntimeError):
+    """The run could not be completed (peer lost before the end, no peer at all)."""
+
+
+@dataclass(frozen=True)
+class PlantRunResult:
+    """How a run ended.
+
+    ended : "duration" (mission time reached), "peer_lost" (the peer went away after the
+        flight started, or while no duration was set), "ticks" (``max_ticks`` reached).
+    ticks : ticks simulated with an actuator frame (logged rows); boot_ticks : held boot
+        ticks; flight_ticks : ticks after flight start.
+    sim_time_s : simulation time of the last tick; wall_time_s : wall time of the run.
+    invalid_commands : non-finite motor commands seen (the motor kept its last command).
+    link_losses : real-time mode, times the link went silent for ``link_loss_s``.
+    counters : the link counters at the end (``LinkCountersSnapshot``).
+    """
+
+    ended: str
+    ticks: int
+    boot_ticks: int
+    flight_ticks: int
+    sim_time_s: float
+    wall_time_s: float
+    invalid_commands: int
+    link_losses: int
+    counters: Any
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("nan")
+
+
+class PlantLoop:
+    """One flight of ``sim`` over ``link``.
+
+    sim : the simulator (its setup gives rate, duration and events).
+    link : ``hil_bridge.MavLink`` on the plant's transport (sysid 1, compid 200).
+    mode : "lockstep" or "realtime".
+    policy : "strict" or "px4" (lockstep wait policy; px4 also lets the boot clock run).
+    reply_timeout_s, hold_timeout_s : see the module docstring.
+    boot_timeout_s : give up when no peer / no first reply comes within this wall time.
+    link_loss_s : real time: silence after which the rotors are stopped.
+    log_path : write ``plant.csv`` here (None: no log).
+    progress : stream for progress lines (None: quiet).
+    """
+
+    def __init__(
+        self,
+        sim: Simulator,
+        link: MavLink,
+        *,
+        mode: str = "lockstep",
+        policy: str = "strict",
+        reply_timeout_s: float = 2.0,
+        hold_timeout_s: float = 0.01,
+        boot_timeout_s: float = 60.0,
+        link_loss_s: float = 0.5,
+        log_path: str | os.PathLike | None = None,
+        progress: TextIO | None = None,
+    ):
+        if mode not in MODES:
+            raise ValueError(f"mode = {mode!r}; allowed: {', '.join(MODES)}")
+        if not link_loss_s > 0:
+            raise ValueError(f"link_loss_s = {link_loss_s!r} must be > 0")
+        self.sim = sim
+        self.link = link
+        self.mode = mode
+        self.policy = policy
+        self.end = SimulatorEnd(link, policy, reply_timeout_s, hold_timeout_s)
+        self.boot_timeout_s = boot_timeout_s
+        self.link_loss_s = link_loss_s
+        self.log = TickLog(log_path, PLANT_LOG_COLUMNS) if log_path is not None else None
+        self.progress = progress
+        self.ticks = 0
+        self.boot_ticks = 0
+        self.link_losses = 0
+        self.message_intervals: dict[int, int] = {}
+        self._t0_wall = time.perf_counter()
+        self._next_progress = self._t0_wall + 2.0
+
+    # -- frames out, messages in -----------------------------------------------------------
+    def _outgoing(self) -> tuple[SensorFrame, tuple[GpsFrame | GroundTruthFrame, ...]]:
+        sensor, gps, truth = self.sim.frames()
+        if gps is None:
+            return sensor, (() if truth is None else (truth,))
+        return sensor, ((gps,) if truth is None else (gps, truth))
+
+    def service_messages(self) -> None:
+        """Handle the non-HIL messages received so far (SET_MESSAGE_INTERVAL ...)."""
+        queue = self.end.other_messages
+        while queue:
+            msg = queue.popleft()
+            if msg.get_type() == "COMMAND_LONG":
+                self._command(msg)
+
+    def _command(self, msg: Any) -> None:
+        if msg.command == MAV_CMD_SET_MESSAGE_INTERVAL:
+            msg_id, interval = int(msg.param1), int(msg.param2)
+            ok = self.sim.set_stream_interval(msg_id, interval)
+            if ok:
+                self.message_intervals[msg_id] = interval
+            result = mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_UNSUPPORTED
+        else:
+            result = mavlink.MAV_RESULT_UNSUPPORTED
+        self.link.send(
+            mavlink.MAVLink_command_ack_message(
+                msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+            )
+        )
+
+    # -- the interleaved single-thread API -------------------------------------------------
+    def send(self) -> bool:
+        """Send this tick's frames (and handle messages received so far)."""
+        if self.end.other_messages:
+            self.service_messages()
+        sensor, extras = self._outgoing()
+        return self.end.send_tick(sensor, extras)
+
+    def receive(self, timeout_s: float = 0.0) -> bool:
+        """Apply the reply to this tick if it came within ``timeout_s``; True if it did."""
+        act = self.end.poll_reply(timeout_s)
+        if act is None:
+            return False
+        self.apply(act)
+        return True
+
+    def apply(self, act: ActuatorFrame | None) -> None:
+        """Simulate the current tick with ``act`` (None: no command, rotors stopped)."""
+        self.sim.advance(act)
+        self.ticks += 1
+        if self.log is not None:
+            self.log.append(self.sim.truth_row())
+
+    @property
+    def done(self) -> bool:
+        return self.sim.finished
+
+    # -- blocking runs ---------------------------------------------------------------------
+    def run(self, max_ticks: int | None = None) -> PlantRunResult:
+        """Serve the whole flight; returns how it ended (raises ``LockstepTimeout`` in strict
+        lockstep, ``PlantRunError`` if no peer came or it left before the flight ended)."""
+        self._t0_wall = time.perf_counter()
+        self._next_progress = self._t0_wall + 2.0
+        try:
+            self._wait_for_peer()
+            if self.mode == "lockstep":
+                ended = self._run_lockstep(max_ticks)
+            else:
+                ended = self._run_realtime(max_ticks)
+        finally:
+            self.close_log()
+        if ended == "peer_lost" and self.sim.setup.duration_s is not None:
+            raise PlantRunError(
+                f"plant: the HIL peer left at tick {self.end.tick} (time_usec {self.end.t_us}) "
+                f"before the end of the mission ({self.sim.setup.duration_s} s)\n"
+                + self.link.counters.snapshot().format(self.link.transport.url)
+            )
+        return self.result(ended)
+
+    def result(self, ended: str) -> PlantRunResult:
+        sim = self.sim
+        flight = 0 if sim.t_start_us is None else (sim.t_us - sim.t_start_us) // sim.dt_us
+        return PlantRunResult(
+            ended=ended,
+            ticks=self.ticks,
+            boot_ticks=self.boot_ticks,
+            flight_ticks=flight,
+            sim_time_s=sim.t_us * 1e-6,
+            wall_time_s=time.perf_counter() - self._t0_wall,
+            invalid_commands=sim.rotors.invalid_commands,
+            link_losses=self.link_losses,
+            counters=self.link.counters.snapshot(),
+        )
+
+    def close_log(self) -> None:
+        if self.log is not None:
+            self.log.close()
+
+    def _say(self, text: str) -> None:
+        if self.progress is not None:
+            print(text, file=self.progress, flush=True)
+
+    def _progress(self) -> None:
+        now = time.perf_counter()
+        if self.progress is None or now < self._next_progress:
+            return
+        self._next_progress = now + 2.0
+        sim = self.sim
+        mt = sim.mission_time_us
+        rtf = sim.t_us * 1e-6 / (now - self._t0_wall)
+        where = "waiting for arming" if mt is None else f"mission t {mt * 1e-6:8.2f} s"
+        self._say(f"plant: {where}, sim t {sim.t_us * 1e-6:8.2f} s, {self.ticks} ticks, "
+                  f"{rtf:5.2f}x real time")
+
+    def _wait_for_peer(self) -> None:
+        transport = self.link.transport
+        if getattr(transport, "peer", None) is not None:
+            return
+        bound = getattr(transport, "local_address", None)
+        where = f" (listening on {bound[0]}:{bound[1]})" if bound else ""
+        self._say(f"plant: waiting for the HIL peer on {transport.url}{where} ...")
+        give_up = time.perf_counter() + self.boot_timeout_s
+        while transport.peer is None:
+            if time.perf_counter() > give_up:
+                raise PlantRunError(
+                    f"plant: no HIL peer on {transport.url} within {self.boot_timeout_s} s"
+                )
+            self.end.poll_reply(_SLICE_S)  # accepts / reads; routes HEARTBEAT etc.
+        self._say(f"plant: HIL peer {transport.peer} on {transport.url}")
+
+    def _boot_frames(self, k: int):
+        if k > 0:
+            self.sim.advance_held()
+            self.boot_ticks += 1
+        if self.end.other_messages:
+            self.service_messages()
+        return self._outgoing()
+
+    def _run_lockstep(self, max_ticks: int | None) -> str:
+        end = self.end
+        sim = self.sim
+        first = end.boot(self._boot_frames, rate_hz=sim.setup.rate_hz,
+                         timeout_s=self.boot_timeout_s)
+        self.apply(first)
+        strict = self.policy == "strict"
+        while True:
+            if sim.finished:
+                return "duration"
+            if max_ticks is not None and self.ticks >= max_ticks:
+                return "ticks"
+            if end.peer_lost:
+                return "peer_lost"
+            self.send()
+            act = self._wait_strict() if strict else end.wait_reply()
+            if act is None:
+                return "peer_lost"
+            self.apply(act)
+            if not self.ticks & 255:
+                self._progress()
+
+    def _wait_strict(self) -> ActuatorFrame | None:
+        """Strict wait in slices so a lost peer ends the run at once instead of timing out."""
+        end = self.end
+        act = end.poll_reply(_SLICE_S)
+        if act is not None:
+            return act
+        give_up = time.perf_counter() + end.reply_timeout_s - _SLICE_S
+        while True:
+            if end.peer_lost:
+                return None
+            act = end.poll_reply(_SLICE_S)
+            if act is not None:
+                return act
+            if time.perf_counter() >= give_up:
+                return end.wait_reply()  # the last slice; raises LockstepTimeout
+
+    def _run_realtime(self, max_ticks: int | None) -> str:
+        sim = self.sim
+        end = self.end
+        c = self.link.counters
+        dt_ns = sim.dt_us * 1000
+        loss_ns = int(self.link_loss_s * 1e9)
+        latest: ActuatorFrame | None = None
+        last_heard = None
+        lost = False
+        next_tick = time.perf_counter_ns()
+        while True:
+            if sim.finished:
+                return "duration"
+            if max_ticks is not None and self.ticks >= max_ticks:
+                return "ticks"
+            if end.peer_lost and latest is not None:
+                return "peer_lost"
+            self.send()
+            t_sent = sim.t_us
+            got_current = False
+            next_tick += dt_ns
+            now = time.perf_counter_ns()
+            if next_tick < now - 50 * dt_ns:  # far behind the wall clock: re-anchor
+                next_tick = now
+            while True:
+                wait = (next_tick - time.perf_counter_ns()) / 1e9
+                items = self.link.recv(max(0.0, wait))
+                for item in items:
+                    if type(item) is ActuatorFrame:
+                        c.replies += 1
+                        if item.t_us < t_sent:
+                            c.late_replies += 1
+                        else:
+                            got_current = True
+                        if latest is None or item.t_us >= latest.t_us:
+                            latest = item
+                        last_heard = time.perf_counter_ns()
+                    elif type(item) in (SensorFrame, GpsFrame, GroundTruthFrame):
+                        c.unexpected_msgid += 1
+                    else:
+                        end.other_messages.append(item)
+                if time.perf_counter_ns() >= next_tick:
+                    break
+            if latest is None:
+                sim.advance_held()  # boot: held still until the first actuator frame
+                self.boot_ticks += 1
+                continue
+            if not got_current:
+                c.missing_replies += 1
+            silent = last_heard is not None and time.perf_counter_ns() - last_heard > loss_ns
+            if silent and not lost:
+                lost = True
+                self.link_losses += 1
+                self._say(f"plant: link lost at sim t {sim.t_us * 1e-6:.3f} s "
+                          f"(no actuator frame for {self.link_loss_s} s): rotors stopped")
+            elif lost and not silent:
+                lost = False
+                self._say(f"plant: link back at sim t {sim.t_us * 1e-6:.3f} s")
+            self.apply(None if lost else latest)
+            if not self.ticks & 255:
+                self._progress()
+
+
+def run_memory(
+    setup: PlantSetup,
+    answer: Callable[[SensorFrame, GroundTruthFrame | None, GpsFrame | None], ActuatorFrame],
+    *,
+    max_ticks: int | None = None,
+    log_path: str | os.PathLike | None = None,
+    tlog_path: str | os.PathLike | None = None,
+    signing: Any = None,
+) -> PlantRunResult:
+    """Fly ``setup`` against ``answer`` over the in-memory link, in one thread, through the
+    very same MAVLink bytes as a networked run (strict lockstep).
+
+    answer(sensor, latest_truth, latest_gps) -> ActuatorFrame : the vehicle; called once per
+        sensor frame, must answer that frame's ``t_us``.
+    max_ticks : stop after this many ticks (needed when the setup has no duration).
+    """
+    from hil_bridge.lockstep import ControllerEnd
+    from hil_bridge.transport_memory import memory_pair
+
+    if setup.duration_s is None and max_ticks is None:
+        raise ValueError("run_memory: give the setup a duration_s or pass max_ticks")
+    a, b = memory_pair("plant")
+    plant_link = MavLink(a, 1, 200, signing=signing, tlog_path=tlog_path)
+    vehicle_link = MavLink(b, 1, 1, signing=signing)
+    ctl = ControllerEnd(vehicle_link, heartbeat=None)
+    sim = Simulator(setup)
+    loop = PlantLoop(sim, plant_link, log_path=log_path)
+    try:
+        while not loop.done and (max_ticks is None or loop.ticks < max_ticks):
+            loop.send()
+            sensor = ctl.poll(0.0)
+            if sensor is None:
+                raise PlantRunError(f"run_memory: the vehicle end got no sensor frame at tick "
+                                    f"{loop.end.tick}")
+            ctl.answer(answer(sensor, ctl.latest_truth, ctl.latest_gps))
+            if not loop.receive(0.0):
+                raise LockstepTimeout(
+                    f"run_memory: no reply to tick {loop.end.tick} (time_usec {loop.end.t_us})",
+                    tick=loop.end.tick, t_us=loop.end.t_us,
+                    counters=plant_link.counters.snapshot(),
+                )
+        return loop.result("duration" if loop.done else "ticks")
+    finally:
+        loop.close_log()
+        sim.close()
+        plant_link.close()
+        vehicle_link.close()
+
+
+def print_summary(result: PlantRunResult, url: str, stream: TextIO = sys.stderr) -> None:
+    """The end-of-run lines: how it ended, ticks, times, real-time factor, link counters."""
+    print(
+        f"plant: ended ({result.ended}) after {result.ticks} ticks "
+        f"({result.flight_ticks} in flight, {result.boot_ticks} boot), sim t "
+        f"{result.sim_time_s:.3f} s in {result.wall_time_s:.2f} s wall "
+        f"({result.real_time_factor:.2f}x real time)"
+        + (f", {result.invalid_commands} invalid motor commands" if result.invalid_commands
+           else "")
+        + (f", link lost {result.link_losses} times" if result.link_losses else ""),
+        file=stream,
+    )
+    print(result.counters.format(url), file=stream, flush=True)

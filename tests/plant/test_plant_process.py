@@ -1,0 +1,165 @@
+"""``quadhil plant`` as a process, flown by a stand-in for PX4 (raw TCP + pymavlink): the
+HIL stream PX4 needs (fields_updated bits, mag/baro/GPS/ground-truth rates, strictly
+increasing time_usec, SET_MESSAGE_INTERVAL), and the lockstep wait policies."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from px4_fake import FakePx4
+
+from hil_bridge.records import FIELDS_BARO, FIELDS_GYRO, FIELDS_IMU, FIELDS_MAG
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def plant_process():
+    """Start ``quadhil plant`` on an ephemeral TCP port; yields (process, port); always
+    stopped at the end."""
+    procs: list[subprocess.Popen] = []
+
+    def start(*args: str) -> tuple[subprocess.Popen, int, list[str]]:
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        p = subprocess.Popen(
+            [sys.executable, "-m", "missions.cli", "plant", "--hil", "tcpin:127.0.0.1:0", *args],
+            cwd=ROOT, env=env, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
+        )
+        procs.append(p)
+        lines = []
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:
+            line = p.stderr.readline()
+            if not line:
+                break
+            lines.append(line)
+            m = re.search(r"listening on 127\.0\.0\.1:(\d+)", line)
+            if m:
+                return p, int(m.group(1)), lines
+        p.kill()
+        raise AssertionError("plant did not start listening:\n" + "".join(lines))
+
+    try:
+        yield start
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.terminate()
+                try:
+                    p.wait(5)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait(5)
+            if p.stderr:
+                p.stderr.close()
+
+
+def _finish(p: subprocess.Popen, lines: list[str], timeout_s: float = 20.0) -> str:
+    _, out = p.communicate(timeout=timeout_s)
+    return "".join(lines) + (out or "")
+
+
+def test_px4_as_tcp_client_gets_the_stream_it_needs(plant_process):
+    # GIVEN the plant started for PX4 (--px4: 250 Hz, px4 policy, quad-X) for 2 s of mission
+    # WHEN a PX4 stand-in connects as TCP client, sends HEARTBEAT and SET_MESSAGE_INTERVAL
+    # (115 every 5000 µs) and answers each HIL_SENSOR with mode 129, flags 1
+    # THEN HIL_SENSOR comes every 4000 µs (strictly increasing) with IMU bits always, mag at
+    # 100 Hz, baro (with temperature) at 50 Hz, HIL_GPS at 10 Hz, HIL_STATE_QUATERNION at
+    # 200 Hz, the request is acknowledged, and the plant ends cleanly printing its counters
+    p, port, lines = plant_process("--px4", "--duration-s", "2", "--seed", "3")
+    px4 = FakePx4(port)
+    try:
+        px4.hello()
+        seen = px4.fly(answer_until=10**9, motor=0.0, stop_after_s=20.0)
+    finally:
+        px4.close()
+    text = _finish(p, lines)
+    assert p.returncode == 0, text
+    times = [m.time_usec for m in seen.sensors]
+    assert len(times) == 500 and times[0] == 4000
+    assert all(b - a == 4000 for a, b in itertools.pairwise(times))
+    fields = [m.fields_updated for m in seen.sensors]
+    assert all(f & FIELDS_IMU == FIELDS_IMU for f in fields)
+    assert FIELDS_IMU == 0b111 | FIELDS_GYRO
+    mag = [m for m in seen.sensors if m.fields_updated & FIELDS_MAG == FIELDS_MAG]
+    baro = [m for m in seen.sensors if m.fields_updated & FIELDS_BARO == FIELDS_BARO]
+    assert len(mag) == 200 and len(baro) == 100  # 2 s at 100 Hz and 50 Hz
+    assert all(300 < m.abs_pressure < 1100 and 0 < m.temperature < 30 for m in baro)
+    assert all(0.3 < (m.xmag**2 + m.ymag**2 + m.zmag**2) ** 0.5 < 0.6 for m in mag)
+    assert all(abs(m.zacc + 9.81) < 0.5 for m in seen.sensors)  # on the ground, level
+    assert len(seen.gps) == 20 and all(g.fix_type == 3 and g.satellites_visible >= 6
+                                       for g in seen.gps)
+    assert abs(seen.gps[0].lat / 1e7 - 47.397742) < 1e-4
+    assert len(seen.truth) == 400
+    assert [(a.command, a.result) for a in seen.acks] == [(511, 0)]
+    assert "replies 500" in text and "ended (duration)" in text
+
+
+def test_px4_policy_holds_the_last_command_when_replies_stop(plant_process):
+    # GIVEN the plant with --policy px4 (10 ms hold) for 1 s of mission WHEN the stand-in
+    # answers 20 frames and then never again THEN the plant does not deadlock: sensor frames
+    # keep coming with increasing time until the mission ends, missing replies counted
+    p, port, lines = plant_process("--px4", "--duration-s", "1")
+    px4 = FakePx4(port)
+    t0 = time.monotonic()
+    try:
+        px4.hello()
+        seen = px4.fly(answer_until=20, stop_after_s=20.0)
+    finally:
+        px4.close()
+    text = _finish(p, lines)
+    assert p.returncode == 0, text
+    times = [m.time_usec for m in seen.sensors]
+    assert len(times) == 250 and all(b > a for a, b in itertools.pairwise(times))
+    assert time.monotonic() - t0 < 15.0
+    assert re.search(r"missing_replies 23\d", text), text
+
+
+def test_strict_policy_stops_naming_the_tick_when_no_reply_comes(plant_process):
+    # GIVEN the strict policy with a 0.3 s reply timeout WHEN the peer answers 5 frames then
+    # stops THEN the plant exits with status 1 and an error naming the tick it waited for
+    p, port, lines = plant_process("--policy", "strict", "--rate-hz", "250",
+                                   "--reply-timeout-s", "0.3", "--duration-s", "5")
+    px4 = FakePx4(port)
+    try:
+        seen = px4.fly(answer_until=5, stop_after_s=5.0)
+    finally:
+        px4.close()
+    text = _finish(p, lines)
+    assert p.returncode == 1, text
+    assert "no HIL_ACTUATOR_CONTROLS answering tick 5" in text
+    assert len(seen.sensors) == 6
+
+
+def test_garbage_on_the_link_is_counted_and_skipped(plant_process):
+    # GIVEN a running lockstep flight WHEN the peer sends garbage bytes between its replies
+    # THEN the run completes and the counters show the skipped bytes
+    p, port, lines = plant_process("--px4", "--duration-s", "0.2")
+    px4 = FakePx4(port)
+    try:
+        px4.sock.sendall(b"\x00\x01garbage\xfd\x09\x00\x00")
+        seen = px4.fly(answer_until=10**9, stop_after_s=10.0)
+    finally:
+        px4.close()
+    text = _finish(p, lines)
+    assert p.returncode == 0, text
+    assert len(seen.sensors) == 50
+    assert "bytes_skipped" in text
+
+
+def test_bad_arguments_are_named():
+    # GIVEN a bad link string or a bad value WHEN the plant starts THEN it exits 2 naming it
+    for args, fragment in ((["--hil", "tcpx:1:2"], "tcpx"),
+                           (["--rate-hz", "333"], "rate_hz = 333"),
+                           (["--reply-timeout-s", "0"], "--reply-timeout-s")):
+        r = subprocess.run([sys.executable, "-m", "missions.cli", "plant", *args], cwd=ROOT,
+                           capture_output=True, text=True, timeout=30)
+        assert r.returncode == 2 and fragment in r.stderr, r.stderr
+
