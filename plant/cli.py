@@ -100,6 +100,7 @@ def main(args: argparse.Namespace) -> int:
     from hil_bridge.transport import open_transport
     from plant.simulator import Simulator
     from plant.simulator_link import PlantLoop, PlantRunError, print_summary
+    from plant.world import WorldError
 
     for name in ("reply_timeout_s", "hold_timeout_s", "boot_timeout_s", "link_loss_s"):
         value = getattr(args, name)
@@ -151,7 +152,7 @@ def main(args: argparse.Namespace) -> int:
         result = loop.run()
         print_summary(result, url)
         status = 0
-    except (LockstepTimeout, PlantRunError) as exc:
+    except (LockstepTimeout, PlantRunError, WorldError) as exc:
         print(f"quadhil plant: {exc}", file=sys.stderr)
         if loop is not None:
             print_summary(loop.result("error"), url)

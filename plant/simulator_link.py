@@ -124,6 +124,7 @@ class PlantLoop:
         self.boot_ticks = 0
         self.link_losses = 0
         self.message_intervals: dict[int, int] = {}
+        self._gui = sim.world.gui
         self._t0_wall = time.perf_counter()
         self._next_progress = self._t0_wall + 2.0
 
@@ -179,6 +180,8 @@ class PlantLoop:
         self.ticks += 1
         if self.log is not None:
             self.log.append(self.sim.truth_row())
+        if self._gui and not self.ticks % 16:
+            self.sim.world.follow_camera(self.sim.state.p_N_m)
 
     @property
     def done(self) -> bool:

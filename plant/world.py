@@ -31,6 +31,9 @@ test in ``tests/plant``:
 
 from __future__ import annotations
 
+import os
+import sys
+
 import pybullet as pb
 
 from plant import frames
@@ -60,6 +63,11 @@ class World:
         self.gyroscopic_correction = gyroscopic_correction
         self.gravity_m_s2 = gravity_m_s2
         self.gui = gui
+        if gui and sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        ):
+            # PyBullet's GUI would end the whole process ("cannot connect to X server")
+            raise WorldError("--gui needs a display: DISPLAY is not set (run without --gui)")
         client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if client < 0:
             raise WorldError(

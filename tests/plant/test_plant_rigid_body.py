@@ -143,3 +143,14 @@ def test_base_velocity_is_not_clamped_at_100():
     assert s.v_N_m_s[0] == pytest.approx(150.0, rel=1e-9)
     assert s.omega_B_rad_s[2] == pytest.approx(150.0, rel=1e-9)
     assert s.p_N_m[0] == pytest.approx(1.5, rel=1e-9)
+
+
+def test_gui_without_a_display_is_a_clear_error(monkeypatch):
+    # GIVEN no display WHEN the GUI is asked for THEN a WorldError says so (PyBullet itself
+    # would end the whole process)
+    from plant.world import WorldError
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(WorldError, match="needs a display"):
+        World(dt_s=DT, gravity_m_s2=9.81, gui=True)
