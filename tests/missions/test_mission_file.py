@@ -1,0 +1,127 @@
+"""Mission files: the shipped ones load, defaults fill in, and every kind of mistake is named."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from controller.events import AdaptationSwitch, RollPulses
+from missions.mission_file import MissionError, load_mission, parse_mission, shipped_missions
+from plant.events import AttachPayload
+
+GOOD = """
+[mission]
+name = "t"
+duration_s = 10.0
+seed = 3
+
+[[event]]
+t_s = 1.0
+action = "roll_pulses"
+amplitude_deg = 20.0
+width_s = 0.35
+count = 2
+gap_s = 1.0
+
+[[event]]
+t_s = 4.0
+action = "attach_payload"
+mass_kg = 0.08
+position_m = [0.1237, 0.1237, 0.0]
+
+[[event]]
+t_s = 5.0
+action = "adaptation"
+enabled = true
+"""
+
+
+def test_every_shipped_mission_loads_and_builds_both_setups():
+    # GIVEN the missions shipped in the package WHEN loaded THEN both ends get a setup
+    names = shipped_missions()
+    assert {"flight-test-1", "flight-test-2", "nominal-pulses"} <= set(names)
+    for name in names:
+        m = load_mission(name)
+        assert m.plant_setup().duration_s == m.duration_s
+        assert m.vehicle_setup().events == m.controller_events
+
+
+def test_events_are_split_between_plant_and_controller_in_integer_microseconds():
+    m = parse_mission(GOOD)
+    assert m.plant_events == (AttachPayload(4_000_000, 0.08, (0.1237, 0.1237, 0.0)),)
+    pulses, switch = m.controller_events
+    assert isinstance(pulses, RollPulses) and isinstance(switch, AdaptationSwitch)
+    assert (pulses.t_us, pulses.width_us, pulses.gap_us, pulses.count) == (
+        1_000_000, 350_000, 1_000_000, 2)
+    assert pulses.amplitude_rad == pytest.approx(math.radians(20.0), rel=1e-7)
+    assert pulses.alternate is True  # the default
+
+
+def test_defaults_are_filled_in():
+    m = parse_mission(GOOD)
+    assert (m.mode, m.link, m.start, m.start_height_m, m.rate_hz, m.law) == (
+        "lockstep", "udp", "hover", 1.5, 1000, "paper")
+
+
+def test_the_mission_as_run_loads_back_to_the_same_mission():
+    # GIVEN a mission WHEN written with every default THEN reading it back changes nothing
+    m = parse_mission(GOOD, source="good.toml")
+    again = parse_mission(m.to_toml(), source="as-run.toml")
+    assert again.plant_setup() == m.plant_setup()
+    assert again.vehicle_setup().design == m.vehicle_setup().design
+    assert again.controller_events == m.controller_events
+    assert again.plant_events == m.plant_events
+
+
+def _with(mission_lines: str = "", extra: str = "") -> str:
+    return f"[mission]\nduration_s = 10.0\n{mission_lines}\n{extra}"
+
+
+# one entry per kind of mistake: (the file, words the message must contain)
+BAD = {
+    "not TOML": ("[mission\nduration_s = 1", ["not valid TOML"]),
+    "unknown key": (_with("speed = 3"), ["[mission]", "speed", "unknown key", "duration_s"]),
+    "wrong type": (_with("seed = \"seven\""), ["seed", "'seven'", "whole number"]),
+    "out of range": (_with("start_height_m = 250.0"), ["start_height_m", "250.0", "100"]),
+    "unknown choice": (_with("link = \"carrier-pigeon\""), ["link", "carrier-pigeon", "'udp'"]),
+    "unknown action": (_with(extra="[[event]]\nt_s = 1.0\naction = \"barrel_roll\""),
+                       ["event 1", "barrel_roll", "unknown action", "roll_pulses"]),
+    "out of order": (_with(extra="[[event]]\nt_s = 3.0\naction = \"adaptation\"\nenabled = true"
+                           "\n[[event]]\nt_s = 2.0\naction = \"adaptation\"\nenabled = false"),
+                     ["event 2", "t_s = 2.0", "time order", "3.0"]),
+    "after the end": (_with(extra="[[event]]\nt_s = 9.0\naction = \"roll_pulses\"\n"
+                            "amplitude_deg = 20.0\nwidth_s = 0.35\ncount = 3\ngap_s = 1.0"),
+                      ["event 1", "after the end", "duration_s = 10.0"]),
+    "payload outside the frame": (_with(extra="[[event]]\nt_s = 1.0\naction = "
+                                        "\"attach_payload\"\nmass_kg = 0.08\n"
+                                        "position_m = [0.5, 0.0, 0.0]"),
+                                  ["event 1", "position_m", "[0.5, 0.0, 0.0]", "airframe"]),
+    "link the mode cannot use": (_with("mode = \"realtime\"\nlink = \"memory\""),
+                                 ["link = \"memory\"", "realtime", "lockstep"]),
+    "unknown parameter": (_with(extra="[controller]\natt_kp = 3.0"),
+                          ["[controller]", "att_kp", "unknown parameter", "att_kq"]),
+    "parameter out of range": (_with(extra="[controller]\natt_kq = -5.0"),
+                               ["[controller]", "att_kq", "-5.0", "range"]),
+    "bad vehicle value": (_with(extra="[vehicle]\nmass_kg = -1.0"),
+                          ["[vehicle]", "mass_kg", "-1.0"]),
+    "missing key": (_with(extra="[[event]]\nt_s = 1.0\naction = \"height\""),
+                    ["event 1", "missing required key height_m"]),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(BAD))
+def test_each_kind_of_mistake_names_file_key_value_and_rule(kind):
+    text, words = BAD[kind]
+    # GIVEN a mission file with one mistake WHEN parsed THEN the error names what is wrong
+    with pytest.raises(MissionError) as err:
+        parse_mission(text, source="bad.toml")
+    message = str(err.value)
+    assert message.startswith("bad.toml"), message
+    for word in words:
+        assert word in message, f"{kind}: {word!r} not in {message!r}"
+
+
+def test_an_unknown_mission_name_lists_the_shipped_ones():
+    with pytest.raises(MissionError, match="flight-test-1"):
+        load_mission("flight-test-9")
