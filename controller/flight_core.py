@@ -1,0 +1,575 @@
+"""The flight core: one tick of the paper's controller (Fig. 2) and the vehicle's state machine.
+
+    HIL_SENSOR -> estimator -> sequencer (q_r, h_sp) -> trajectory generator (20)
+               -> baseline law (24) -> MRAC (32) -> height hold -> allocation (13), (22)
+               -> ESC map -> HIL_ACTUATOR_CONTROLS ; PCH motor model (37) -> MRAC (35), (36)
+
+Pure: no I/O, no clock; the vehicle process (``controller.vehicle``) feeds it sensor frames
+and ships its actuator frames. Time is the tick time of the sensor frames (architecture §2):
+the flight starts on the first tick flown armed; mission time is ``t_us − t_start_us``.
+
+Arming is accepted before any sensor data: the vehicle then flies from its first sensor frame.
+On the first armed tick the generator starts at the current estimate (level reference with the
+current heading), the height set point at the current height, the adaptive estimates at their
+design values, the integrators at zero: so arming mid-run (MAVSDK) and a ``start = "hover"``
+flight both start cleanly. Disarmed: all-zero controls and ``mode`` without bit 128.
+
+``FlightCore`` implements ``controller.vehicle_api.VehicleControl`` for the ground link. It
+does not import the bridge (tests/test_layering.py): ``frame_type`` builds the actuator frame,
+``hil_bridge.records.ActuatorFrame`` in the vehicle process; by default ``ActuatorOutput``,
+a record with the same fields.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
+
+from controller import quat
+from controller.allocation import SAT_THRUST, Allocator, EscMap
+from controller.baseline import AttitudeLaw, PaperBaseline
+from controller.estimator import FIELDS_RESET, ComplementaryFilter, EstimatorGains
+from controller.events import AdaptationSwitch, ControllerEvent
+from controller.hedging import MotorModel
+from controller.height import HeightGains, HeightHold
+from controller.mrac import Mrac, MracGains
+from controller.parameters import make_param_table
+from controller.params import rotor_geometry
+from controller.quat import HystereticSwitch
+from controller.sequencer import Sequencer
+from controller.setup import SetupError, VehicleSetup
+from controller.trajectory import TrajectoryGenerator
+from controller.vehicle_api import (
+    MODE_HOLD,
+    MODE_MISSION,
+    MODE_OFFBOARD,
+    MODE_STABILIZED,
+    CommandResult,
+    FlightMode,
+    OffboardSetpoint,
+    VehicleTelemetry,
+)
+
+# the HIL_ACTUATOR_CONTROLS bits (as hil_bridge.records; tests check the copies agree)
+MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+MODE_FLAG_SAFETY_ARMED = 128
+ACTUATOR_FLAG_LOCKSTEP = 1
+N_CONTROLS = 16
+_ZEROS16 = (0.0,) * N_CONTROLS
+
+AIRBORNE_HEIGHT_M = 0.25  # above this at arming the design rotor model starts at hover trim
+OFFBOARD_TIMEOUT_US = 500_000  # an offboard set point older than this is not flown
+TRUTH_STALE_US = 20_000  # older ground truth: the complementary filter stands in
+
+
+class ActuatorOutput(NamedTuple):
+    """The default actuator record: the fields of ``hil_bridge.records.ActuatorFrame``."""
+
+    t_us: int
+    controls: tuple[float, ...]
+    mode: int
+    flags: int
+
+    @property
+    def armed(self) -> bool:
+        return bool(self.mode & MODE_FLAG_SAFETY_ARMED)
+
+    @property
+    def motors(self) -> tuple[float, float, float, float]:
+        c = self.controls
+        return (c[0], c[1], c[2], c[3])
+
+
+def _xyz(prefix: str, suffix: str = "") -> tuple[str, str, str]:
+    return tuple(f"{prefix}{i}{suffix}" for i in (1, 2, 3))  # type: ignore[return-value]
+
+
+VEHICLE_LOG_COLUMNS: tuple[str, ...] = (
+    "t_us", "mission_t_us", "armed", "adaptive",
+    "est_qw", "est_qx", "est_qy", "est_qz", "est_p_rad_s", "est_q_rad_s", "est_r_rad_s",
+    "cmd_qw", "cmd_qx", "cmd_qy", "cmd_qz", "cmd_roll_deg", "cmd_pitch_deg", "cmd_yaw_deg",
+    "cmd_p_rad_s", "cmd_q_rad_s", "cmd_r_rad_s",
+    "ref_qw", "ref_qx", "ref_qy", "ref_qz", "ref_roll_deg", "ref_pitch_deg", "ref_yaw_deg",
+    "height_sp_m", "height_est_m", "vz_up_est_m_s",
+    "u1", "u2", "u3", "u4",
+    "theta1_hat", "theta2_hat", "theta3_hat",
+    "lambda1_hat", "lambda2_hat", "lambda3_hat",
+    "taud1_hat", "taud2_hat", "taud3_hat",
+    *_xyz("e", "_rad_s"),
+    *_xyz("tau_b", "_N_m"), *_xyz("tau_c", "_N_m"), *_xyz("tau_sat", "_N_m"),
+    *_xyz("tau_ach", "_N_m"),
+    "thrust_cmd_N", "thrust_ach_N", "saturation",
+    *_xyz("gyro_bias", "_rad_s"),
+)
+
+LawFactory = Callable[["FlightCore"], AttitudeLaw]
+
+
+def _paper_law(core: FlightCore) -> AttitudeLaw:
+    p = core.params
+    return PaperBaseline(core.design.inertia_kg_m2, p.get("ATT_KQ"), p.get("ATT_KW"),
+                         core._switch())
+
+
+# Control laws by VehicleSetup.law; issue 6 registers "px4" and "lee" here.
+LAW_FACTORIES: dict[str, LawFactory] = {"paper": _paper_law}
+
+
+class FlightCore:
+    """The vehicle's 1 kHz loop (see the module docstring).
+
+    setup : VehicleSetup; augment : False builds the paper's law without MRAC (the reference
+    for "adaptation off equals the baseline"); frame_type : the actuator record class.
+    """
+
+    def __init__(self, setup: VehicleSetup, *, augment: bool = True,
+                 frame_type: Callable[..., object] | None = None) -> None:
+        if setup.law not in LAW_FACTORIES:
+            raise SetupError(
+                f"control law {setup.law!r} is not available in this build (available: "
+                f"{', '.join(sorted(LAW_FACTORIES))})"
+            )
+        self.setup = setup
+        self.design = d = setup.design
+        self.params = make_param_table()
+        self.params.update(setup.param_overrides, source="VehicleSetup.param_overrides")
+        self._params_version = self.params.version
+        self.dt_us = setup.dt_us
+        self.dt = self.dt_us * 1e-6
+        self._frame = frame_type or ActuatorOutput
+        self.geometry = rotor_geometry(setup.geometry, d.arm_length_m)
+        self.alloc = Allocator.from_design(d, self.geometry)
+        self.esc = EscMap(d)
+        self.motors = MotorModel(d, self.alloc, self.dt)
+        self._augment = augment and setup.law == "paper"
+        self.estimator = ComplementaryFilter(self._estimator_gains(), d.gravity_m_s2, self.dt)
+        self.sequencer = Sequencer()
+        self.sequencer.load(setup.events)
+        self.generator = TrajectoryGenerator(self.params.get("ATT_W0"), self.params.get("ATT_D"),
+                                             self.dt, self._switch())
+        self.law: AttitudeLaw = LAW_FACTORIES[setup.law](self)
+        self.mrac = Mrac(d, self._mrac_gains(), self.dt) if self._augment else None
+        self.height = HeightHold(d.mass_kg, d.gravity_m_s2, self._height_gains(), self.dt)
+        self._hover_f = d.weight_N / 4.0
+        self._f_total_max = 4.0 * d.thrust_max_N
+        # state
+        self.armed = False
+        self.mode: FlightMode = MODE_MISSION if setup.events else MODE_STABILIZED
+        self.adaptive = bool(self.params.get("ADAPTIVE")) and self._augment
+        self._adaptive_was = False
+        self._tg_hedge = bool(self.params.get("ATT_TG_HEDGE"))
+        self._pch = bool(self.params.get("MRAC_PCH"))
+        self.t_us = 0
+        self.t_start_us: int | None = None
+        self._flying = False  # armed and initialised on a tick
+        self._have_sensor = False
+        self.last_sensor = None
+        self.last_truth = None
+        self._offboard: OffboardSetpoint | None = None
+        self._q_r: quat.Quat = quat.IDENTITY
+        self._ref_version = -1
+        self._h_sp: float | None = None
+        self._tau_star: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._hedge_B: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._thrust_clip = 0
+        self._thrust_star = 0.0
+        self.counters = {"ticks": 0, "bad_sensor_frames": 0, "truth_stale_ticks": 0,
+                         "non_increasing_time": 0}
+        self._log = self._idle_row(0)
+
+    # -- parameters ----------------------------------------------------------------------
+    def _switch(self) -> HystereticSwitch | None:
+        if self.params.get("ATT_HYST"):
+            return HystereticSwitch(self.params.get("ATT_HYST_DLT"))
+        return None
+
+    def _estimator_gains(self) -> EstimatorGains:
+        p = self.params.get
+        return EstimatorGains(
+            k_p=p("EST_KP"), k_i=p("EST_KI"), k_mag=p("EST_KMAG"), bias_max=p("EST_BIAS_MAX"),
+            acc_gate=p("EST_ACC_GATE"), tilt_gate_rad=p("EST_TILT_GATE"),
+            vel_w_rad_s=p("EST_VEL_W"), mag_decl_rad=p("EST_MAG_DECL"),
+            height_w_rad_s=p("EST_HGT_W"), ground_alt_m=p("EST_GND_ALT"),
+        )
+
+    def _mrac_gains(self) -> MracGains:
+        p = self.params.get
+        return MracGains(
+            k_e=p("MRAC_KE"), gamma_theta=p("MRAC_G_THETA"), gamma_ell=p("MRAC_G_LAMBDA"),
+            gamma_tau=p("MRAC_G_TAU"), sigma_theta=p("MRAC_S_THETA"),
+            sigma_ell=p("MRAC_S_LAMBDA"), sigma_tau=p("MRAC_S_TAU"), k_f=p("MRAC_KF"),
+            theta_max=p("MRAC_TH_MAX"), ell_min=p("MRAC_L_MIN"), ell_max=p("MRAC_L_MAX"),
+            tau_d_max=p("MRAC_TAUD_MAX"), eps=p("MRAC_PROJ_EPS"),
+        )
+
+    def _height_gains(self) -> HeightGains:
+        p = self.params.get
+        return HeightGains(k_p=p("HGT_KP"), k_d=p("HGT_KD"), k_i=p("HGT_KI"),
+                           i_max=p("HGT_I_MAX"), a_max=p("HGT_ACC_MAX"),
+                           cos_min=p("HGT_COS_MIN"), kappa_tau_s=p("HGT_KAPPA_TAU"))
+
+    def params_changed(self) -> None:
+        """Rebuild the gains from the table (state kept: estimates, integrators, filters)."""
+        p = self.params
+        self._params_version = p.version
+        self.estimator.set_gains(self._estimator_gains())
+        gen = self.generator
+        w0, dd = p.get("ATT_W0"), p.get("ATT_D")
+        gen.k_q, gen.k_w = 2.0 * w0 * w0, 2.0 * dd * w0
+        hyst = bool(p.get("ATT_HYST"))
+        if hyst != (gen.switch is not None) or (
+                hyst and gen.switch.delta != p.get("ATT_HYST_DLT")):
+            gen.switch = self._switch()
+        law = self.law
+        if isinstance(law, PaperBaseline):
+            law.k_q, law.k_w = p.get("ATT_KQ"), p.get("ATT_KW")
+            if hyst != (law.switch is not None) or (
+                    hyst and law.switch.delta != p.get("ATT_HYST_DLT")):
+                law.switch = self._switch()
+        else:
+            self.law = LAW_FACTORIES[self.setup.law](self)
+        if self.mrac is not None:
+            self.mrac.g = self._mrac_gains()
+        self.height.gains = self._height_gains()
+        self._tg_hedge = bool(p.get("ATT_TG_HEDGE"))
+        self._pch = bool(p.get("MRAC_PCH"))
+        self.adaptive = bool(p.get("ADAPTIVE")) and self._augment
+
+    # -- VehicleControl ------------------------------------------------------------------
+    def arm(self) -> CommandResult:
+        if self.armed:
+            return CommandResult(True, "already armed")
+        self.armed = True
+        self._flying = False  # initialised on the next tick
+        return CommandResult(True)
+
+    def disarm(self) -> CommandResult:
+        self.armed = False
+        self._flying = False
+        self.t_start_us = None
+        return CommandResult(True)
+
+    def set_adaptation(self, enabled: bool) -> CommandResult:
+        if not self._augment:
+            return CommandResult(False, f"law {self.setup.law!r} has no MRAC augmentation")
+        self.params.set("ADAPTIVE", 1 if enabled else 0)
+        self._params_version = self.params.version
+        self.adaptive = bool(enabled)
+        return CommandResult(True)
+
+    def set_mode(self, mode: FlightMode) -> CommandResult:
+        if mode not in (MODE_STABILIZED, MODE_MISSION, MODE_HOLD, MODE_OFFBOARD):
+            return CommandResult(False, f"mode {mode} not supported (stabilized, mission, hold, "
+                                 "offboard)")
+        if mode == MODE_OFFBOARD and self._offboard is None:
+            return CommandResult(False, "offboard needs a set point first (SET_ATTITUDE_TARGET)")
+        if mode != self.mode and self._flying:
+            self._hold_here()
+        self.mode = mode
+        return CommandResult(True)
+
+    def set_offboard_setpoint(self, setpoint: OffboardSetpoint) -> None:
+        if setpoint.q_NB_sp is None and setpoint.omega_B_sp_rad_s is None:
+            raise ValueError("offboard set point without attitude and without rates")
+        self._offboard = setpoint
+
+    def load_mission(self, events: Sequence[ControllerEvent]) -> CommandResult:
+        try:
+            self.sequencer.load(events)
+        except ValueError as exc:
+            return CommandResult(False, str(exc))
+        return CommandResult(True)
+
+    def clear_mission(self) -> CommandResult:
+        self.sequencer.clear()
+        return CommandResult(True)
+
+    def set_mission_current(self, seq: int) -> CommandResult:
+        try:
+            self.sequencer.set_current(seq)
+        except ValueError as exc:
+            return CommandResult(False, str(exc))
+        return CommandResult(True)
+
+    def pop_reached(self) -> list[int]:
+        return self.sequencer.pop_reached()
+
+    def telemetry(self) -> VehicleTelemetry:
+        s = self.last_sensor
+        est = self.estimator
+        have = self._have_sensor and est.ready
+        mr = self.mrac
+        zero = (0.0, 0.0, 0.0)
+        f_cmd = self._log[self._i_thrust] if self._flying else 0.0
+        h = est.height_m if self.setup.estimator == "filter" else self._h_est
+        return VehicleTelemetry(
+            t_us=self.t_us,
+            armed=self.armed,
+            mode=self.mode,
+            hil_connected=self._have_sensor,
+            q_NB=self._q_est if have else None,
+            omega_B_rad_s=self._w_est if have else None,
+            q_NB_cmd=self.generator.q_c if self._flying else None,
+            omega_B_cmd_rad_s=self._w_cmd_B if self._flying else None,
+            thrust_cmd=f_cmd / self._f_total_max,
+            accel_B_m_s2=s.accel_B_m_s2 if s is not None else None,
+            gyro_B_rad_s=s.gyro_B_rad_s if s is not None else None,
+            mag_B_gauss=s.mag_B_gauss if s is not None else None,
+            abs_pressure_hPa=s.abs_pressure_hPa if s is not None else None,
+            temperature_degC=s.temperature_degC if s is not None else None,
+            pressure_alt_m=s.pressure_alt_m if s is not None else None,
+            height_m=h,
+            vz_up_m_s=self._vz_est if h is not None else None,
+            adaptive=self.adaptive,
+            theta_hat=tuple(mr.theta_hat) if mr else zero,
+            lambda_hat=mr.lambda_hat if mr else self.design.lambda_D,
+            tau_d_hat=tuple(mr.tau_d_hat) if mr else zero,
+            landed=not self._flying or (h is not None and h < 0.1),
+            mission_current=self.sequencer.current,
+            mission_count=len(self.sequencer.items),
+        )
+
+    # -- the tick ------------------------------------------------------------------------
+    _q_est: quat.Quat = quat.IDENTITY
+    _w_est: quat.Vec3 = (0.0, 0.0, 0.0)
+    _h_est: float | None = None
+    _vz_est = 0.0
+    _est_ok = False
+    _w_cmd_B: quat.Vec3 = (0.0, 0.0, 0.0)
+    _i_thrust = VEHICLE_LOG_COLUMNS.index("thrust_cmd_N")
+
+    def step(self, sensor, truth=None):
+        """One tick: a ``SensorFrame`` (and the latest ``GroundTruthFrame`` or None) in, the
+        actuator frame that answers it out."""
+        t = sensor.t_us
+        if self._have_sensor and t <= self.t_us and not sensor.fields_updated & FIELDS_RESET:
+            self.counters["non_increasing_time"] += 1
+            raise ValueError(
+                f"sensor frame at {t} µs does not follow the last one at {self.t_us} µs "
+                "(each tick once, in time order)"
+            )
+        if self.params.version != self._params_version:
+            self.params_changed()
+        self.t_us = t
+        self._have_sensor = True
+        self.last_sensor = sensor
+        self.counters["ticks"] += 1
+        self._estimate(sensor, truth)
+        if not self.armed or not self._est_ok:
+            self._log = self._idle_row(t)
+            mode = MODE_FLAG_CUSTOM_MODE_ENABLED
+            return self._frame(t, _ZEROS16, mode, ACTUATOR_FLAG_LOCKSTEP)
+        if not self._flying:
+            self._start_flight(t)
+        return self._fly(t)
+
+    def _estimate(self, sensor, truth) -> None:
+        a = sensor.accel_B_m_s2
+        w = sensor.gyro_B_rad_s
+        if not math.isfinite(a[0] + a[1] + a[2] + w[0] + w[1] + w[2]):
+            self.counters["bad_sensor_frames"] += 1
+        else:
+            self.estimator.update(sensor)
+        est = self.estimator
+        if self.setup.estimator == "truth":
+            if truth is not None:
+                self.last_truth = truth
+            tr = self.last_truth
+            if tr is not None and 0 <= sensor.t_us - tr.t_us <= TRUTH_STALE_US:
+                q = tr.q_NB
+                w = tr.omega_B_rad_s
+                lag = (sensor.t_us - tr.t_us) * 1e-6
+                if lag > 0.0:
+                    q = quat.integrate(q, w, lag)
+                self._q_est = quat.positive(q)
+                self._w_est = w
+                self._h_est = tr.alt_m - self.params.get("EST_GND_ALT")
+                self._vz_est = -tr.vel_N_m_s[2]
+                self._est_ok = True
+                return
+            self.counters["truth_stale_ticks"] += 1
+        self._est_ok = est.ready
+        self._q_est = est.q
+        self._w_est = est.omega
+        self._h_est = est.height_m
+        self._vz_est = est.vz_up_m_s if est.vz_up_m_s is not None else 0.0
+
+    def set_gps(self, gps) -> None:
+        """The latest HIL_GPS fix, for the estimator's acceleration compensation."""
+        self.estimator.gps(gps)
+
+    def _start_flight(self, t: int) -> None:
+        """First armed tick: everything starts from the current estimate (see module doc)."""
+        self.t_start_us = t
+        self._flying = True
+        q = self._q_est
+        yaw = quat.to_euler_zyx(q)[2]
+        h = self._h_est
+        self.sequencer.hold(0.0, 0.0, yaw, h)
+        self._ref_version = -1
+        self.generator.reset(q)
+        self.law.reset()
+        if self.mrac is not None:
+            self.mrac.reset(self._w_est)
+        self.height.reset()
+        self._adaptive_was = False
+        self._tau_star = (0.0, 0.0, 0.0)
+        self._hedge_B = (0.0, 0.0, 0.0)
+        self._thrust_clip = 0
+        self._thrust_star = 0.0
+        if h is not None and h > AIRBORNE_HEIGHT_M:
+            self.motors.reset_to_thrust((self._hover_f,) * 4)
+        else:
+            w0 = self.design.esc_offset_rad_s
+            self.motors.reset_to_speed((w0, w0, w0, w0))
+
+    def _hold_here(self) -> None:
+        """Hold the current command attitude (level, current heading) and height."""
+        yaw = quat.to_euler_zyx(self.generator.q_c)[2]
+        self.sequencer.hold(0.0, 0.0, yaw, self._h_est)
+
+    def _reference(self, mission_t: int) -> quat.Quat:
+        seq = self.sequencer
+        if self.mode == MODE_MISSION:
+            for ev in seq.step(mission_t):
+                if isinstance(ev, AdaptationSwitch):
+                    self.set_adaptation(ev.enabled)
+        if seq.version != self._ref_version:
+            self._ref_version = seq.version
+            self._q_r = quat.from_euler_zyx(seq.roll_ref_rad, seq.pitch_rad, seq.yaw_rad)
+        return self._q_r
+
+    def _fly(self, t: int):
+        dt = self.dt
+        mission_t = t - self.t_start_us
+        q = self._q_est
+        w = self._w_est
+        q_r = self._reference(mission_t)
+        gen = self.generator
+        offboard = None
+        if self.mode == MODE_OFFBOARD:
+            sp = self._offboard
+            if sp is not None and t - sp.t_us <= OFFBOARD_TIMEOUT_US:
+                offboard = sp
+                if sp.q_NB_sp is not None:
+                    q_r = quat.normalize(sp.q_NB_sp)
+        # hedge ν_h of the generator (previous tick's unachieved acceleration), C components
+        if self._tg_hedge:
+            hb = self._hedge_B
+            qe = quat.mul(quat.conj(gen.q_c), q)
+            hedge_C = quat.rotate(qe, hb)
+        else:
+            hedge_C = (0.0, 0.0, 0.0)
+        if offboard is not None and offboard.q_NB_sp is None:
+            # body-rate set point: the command integrates the rates, no generator dynamics
+            wr = offboard.omega_B_sp_rad_s
+            q_c = gen.q_c
+            gen.q_c = quat.integrate(q_c, wr, dt)
+            gen.omega_c = wr
+            cmd_q, cmd_w, cmd_wd = q_c, wr, (0.0, 0.0, 0.0)
+        else:
+            cmd_q, cmd_w, cmd_wd = gen.step(q_r, hedge_C)
+        tau_b = self.law.torque(q, w, cmd_q, cmd_w, cmd_wd)
+        # MRAC (32)
+        mr = self.mrac
+        adaptive = self.adaptive
+        if mr is not None and adaptive:
+            if not self._adaptive_was:
+                mr.idle(w, self._tau_star)
+            mr.observe(w)
+            tau_c = mr.control(tau_b)
+        else:
+            tau_c = tau_b
+        self._adaptive_was = adaptive
+        # collective thrust
+        if offboard is not None:
+            thrust = offboard.thrust * self._f_total_max
+        else:
+            h = self._h_est
+            if h is None:
+                thrust = self.design.weight_N / max(quat.tilt_cos(q), 0.5)
+            else:
+                if self.sequencer.height_sp_m is None:
+                    self.sequencer.height_sp_m = h
+                self.height.observe(-self.last_sensor.accel_B_m_s2[2], self._thrust_star)
+                thrust = self.height.thrust(self.sequencer.height_sp_m, h, self._vz_est,
+                                            quat.tilt_cos(q), self._thrust_clip)
+        # allocation (13), (22), ESC map
+        res = self.alloc.allocate(tau_c[0], tau_c[1], tau_c[2], thrust)
+        if res.saturation & SAT_THRUST:
+            self._thrust_clip = 1 if thrust > res.thrust_total_N else -1
+        else:
+            self._thrust_clip = 0
+        omega_tar = self.esc.rotor_speed(res.thrust_N)
+        u = self.esc.command(omega_tar)
+        # PCH (37): achieved control through the design motor model
+        ach = self.motors.step(omega_tar)
+        tau_star = (ach[0], ach[1], ach[2]) if self._pch else res.tau_N_m
+        self._tau_star = tau_star
+        self._thrust_star = ach[3]
+        if mr is not None:
+            if adaptive:
+                mr.predict(tau_star)
+            else:
+                mr.idle(w, tau_star)
+        if self._tg_hedge:
+            lam = mr.lambda_hat if mr is not None and adaptive else self.design.lambda_D
+            self._hedge_B = (lam[0] * (tau_c[0] - ach[0]), lam[1] * (tau_c[1] - ach[1]),
+                             lam[2] * (tau_c[2] - ach[2]))
+        # body-frame command rate, for telemetry
+        self._w_cmd_B = quat.rotate_inv(quat.mul(quat.conj(cmd_q), q), cmd_w)
+        self._log = self._row(t, mission_t, cmd_q, cmd_w, q_r, u, tau_b, tau_c, res, ach)
+        controls = (u[0], u[1], u[2], u[3]) + _ZEROS16[4:]
+        return self._frame(t, controls, MODE_FLAG_CUSTOM_MODE_ENABLED | MODE_FLAG_SAFETY_ARMED,
+                           ACTUATOR_FLAG_LOCKSTEP)
+
+    # -- logs ----------------------------------------------------------------------------
+    def _row(self, t, mission_t, cmd_q, cmd_w, q_r, u, tau_b, tau_c, res, ach) -> tuple:
+        mr = self.mrac
+        if mr is not None:
+            th, lam, td, e = mr.theta_hat, mr.lambda_hat, mr.tau_d_hat, mr.e
+        else:
+            th, lam, td, e = self.design.theta_D, self.design.lambda_D, (0.0,) * 3, (0.0,) * 3
+        q, w = self._q_est, self._w_est
+        seq = self.sequencer
+        b = self.estimator.bias
+        h_sp = seq.height_sp_m
+        return (
+            t, mission_t, 1, 1 if self.adaptive else 0,
+            q[0], q[1], q[2], q[3], w[0], w[1], w[2],
+            cmd_q[0], cmd_q[1], cmd_q[2], cmd_q[3], *self._euler_deg(cmd_q),
+            cmd_w[0], cmd_w[1], cmd_w[2],
+            q_r[0], q_r[1], q_r[2], q_r[3], *self._euler_deg(q_r),
+            h_sp if h_sp is not None else math.nan,
+            self._h_est if self._h_est is not None else math.nan, self._vz_est,
+            u[0], u[1], u[2], u[3],
+            th[0], th[1], th[2], lam[0], lam[1], lam[2], td[0], td[1], td[2],
+            e[0], e[1], e[2],
+            tau_b[0], tau_b[1], tau_b[2], tau_c[0], tau_c[1], tau_c[2],
+            res.tau_N_m[0], res.tau_N_m[1], res.tau_N_m[2], ach[0], ach[1], ach[2],
+            res.thrust_total_N, ach[3], res.saturation,
+            b[0], b[1], b[2],
+        )
+
+    @staticmethod
+    def _euler_deg(q: quat.Quat) -> tuple[float, float, float]:
+        r, p, y = quat.to_euler_zyx(q)
+        return (math.degrees(r), math.degrees(p), math.degrees(y))
+
+    def _idle_row(self, t: int) -> tuple:
+        q, w = self._q_est, self._w_est
+        nan = math.nan
+        b = self.estimator.bias
+        n = len(VEHICLE_LOG_COLUMNS)
+        head = (t, -1, 0, 1 if self.adaptive else 0, q[0], q[1], q[2], q[3], w[0], w[1], w[2])
+        tail = (b[0], b[1], b[2])
+        row = list(head) + [nan] * (n - len(head) - len(tail)) + list(tail)
+        i = VEHICLE_LOG_COLUMNS.index("u1")
+        row[i:i + 4] = [0.0, 0.0, 0.0, 0.0]
+        row[VEHICLE_LOG_COLUMNS.index("saturation")] = 0
+        return tuple(row)
+
+    def log_row(self) -> tuple:
+        """One row of VEHICLE_LOG_COLUMNS for the last tick."""
+        return self._log
