@@ -5,7 +5,8 @@
                                               # px4 policy, quad-X order, ground start
 
 The plant is the server of the link (PX4 convention) and the clock master. Command-line
-values override the mission file's; without a mission the defaults of DESIGN §5 fly. At the
+values override the mission file's (``--px4`` sets its four values, explicit flags win
+over it); without a mission the defaults of DESIGN §5 fly. At the
 end it prints how the run ended and the link counters. Exit status 0 when the run ended as
 planned (mission duration reached, or the peer left when no duration was set).
 """
@@ -88,8 +89,7 @@ def build_setup(args: argparse.Namespace):
         "physics_substeps": args.physics_substeps,
     }
     values = {f: getattr(base, f) for f in base.__dataclass_fields__}
-    if not args.mission:
-        values.update(px4)
+    values.update(px4)  # --px4 wins over the mission file, explicit flags over both
     values.update({k: v for k, v in over.items() if v is not None})
     return PlantSetup(**values)
 

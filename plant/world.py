@@ -191,15 +191,15 @@ class World:
         tx, ty, tz = torque_B_N_m
         if self.gyroscopic_correction:
             tx, ty, tz = self._corrected(tx, ty, tz, state.omega_B_rad_s)
-        f_N = frames.rotate(q, force_B_N)
-        t_N = frames.rotate(q, (tx, ty, tz))
+        enu = frames.enu_from_ned
         c = self.client
         pb.applyExternalForce(
-            self.body, -1, (f_N[1], f_N[0], -f_N[2]), self._pos_W, pb.WORLD_FRAME,
+            self.body, -1, enu(frames.rotate(q, force_B_N)), self._pos_W, pb.WORLD_FRAME,
             physicsClientId=c,
         )
         pb.applyExternalTorque(
-            self.body, -1, (t_N[1], t_N[0], -t_N[2]), pb.WORLD_FRAME, physicsClientId=c
+            self.body, -1, enu(frames.rotate(q, (tx, ty, tz))), pb.WORLD_FRAME,
+            physicsClientId=c,
         )
 
     def _corrected(self, tx: float, ty: float, tz: float, omega_B: Vec3) -> Vec3:

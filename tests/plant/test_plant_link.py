@@ -208,3 +208,27 @@ def test_real_time_mode_paces_on_the_wall_clock_and_stops_rotors_on_link_loss(tm
     assert u1[10] == pytest.approx(U_H, rel=1e-6)
     assert np.all(u1[-50:] == 0.0)  # the last 0.2 s: link lost, rotors stopped
     assert result.counters.missing_replies > 100
+
+
+def test_tlog_records_every_frame_and_signing_passes_through(tmp_path):
+    # GIVEN an in-memory flight with a signing key on both ends and a tlog WHEN flown for
+    # 100 ticks THEN pymavlink reads the tlog back: 100 signed HIL_SENSOR frames with
+    # increasing time_usec and 100 HIL_ACTUATOR_CONTROLS
+    from pymavlink import mavutil
+
+    key = "ab" * 32
+    tlog = tmp_path / "flight.tlog"
+    result = run_memory(PlantSetup(), damper, max_ticks=100, tlog_path=tlog, signing=key)
+    assert result.ticks == 100
+    assert result.counters.signature_rejects == 0
+    log = mavutil.mavlink_connection(str(tlog))
+    sensors, actuators, signed = [], 0, 0
+    while (m := log.recv_match()) is not None:
+        if m.get_type() == "HIL_SENSOR":
+            sensors.append(m.time_usec)
+            signed += m.get_msgbuf()[2] & 1  # incompat_flags: MAVLINK_IFLAG_SIGNED
+        elif m.get_type() == "HIL_ACTUATOR_CONTROLS":
+            actuators += 1
+    log.close()
+    assert sensors == [1000 * (k + 1) for k in range(100)]
+    assert signed == 100 and actuators == 100
