@@ -1,51 +1,54 @@
-"""A vehicle for the MAVSDK tests: GroundLink + FakeVehicle in a thread at 1 kHz wall clock."""
+"""A vehicle for the MAVSDK tests: a GroundLink and a flight core served by one thread at 1 kHz
+on the wall clock, as the vehicle process's loop does."""
 
 from __future__ import annotations
 
 import threading
 import time
-
-from ground_fakes import FakeVehicle
+from collections.abc import Callable
 
 from controller.ground_link import GroundLink
 
 
 class VehicleThread:
-    """Runs ``vehicle.step`` and ``GroundLink.service`` every millisecond until ``stop``.
+    """Every ``period_s``: ``tick(dt_s)`` (the core's step, e.g. the fake's dynamics or a plant
+    tick plus ``FlightCore.step``), then ``GroundLink.service(now)``, until ``stop``.
 
-    The fake core is touched only by this thread while it runs; tests read it under
-    ``lock`` (``with vt.lock: ...``).
+    The core is touched only by this thread while it runs; tests read it under ``lock``.
     """
 
-    def __init__(self, urls: list[str], *, vehicle: FakeVehicle | None = None, **gl_kwargs) -> None:
-        self.vehicle = vehicle or FakeVehicle()
-        self.gl = GroundLink(urls, self.vehicle, **gl_kwargs)
+    def __init__(self, urls: list[str], vehicle, tick: Callable[[float], None], *,
+                 period_s: float = 1e-3, **gl_kwargs) -> None:
+        self.vehicle = vehicle
+        self.gl = GroundLink(urls, vehicle, **gl_kwargs)
         self.lock = threading.Lock()
+        self._tick = tick
+        self._period_s = period_s
         self._stop = threading.Event()
         self.error: BaseException | None = None
+        self.iterations = 0
         self._thread = threading.Thread(target=self._run, name="ground-vehicle", daemon=True)
-        self.max_service_s = 0.0
 
     def start(self) -> VehicleThread:
         self._thread.start()
         return self
 
     def _run(self) -> None:
-        period = 1e-3
         last = time.monotonic()
         next_t = last
         try:
             while not self._stop.is_set():
                 now = time.monotonic()
                 with self.lock:
-                    self.vehicle.step(now - last)
+                    self._tick(now - last)
                     self.gl.service(now)
+                self.iterations += 1
                 last = now
-                next_t += period
+                next_t += self._period_s
                 delay = next_t - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
-                else:
+                elif delay < -0.05:  # far behind (a loaded machine): do not try to catch up
                     next_t = time.monotonic()
         except BaseException as exc:  # reported by stop()
             self.error = exc

@@ -53,9 +53,9 @@ def link() -> Iterator[SimpleNamespace]:
     vt = None
     try:
         m.add_any_connection(f"udpin://127.0.0.1:{port}")
-        vt = VehicleThread(
-            [f"udpout:127.0.0.1:{port}"], vehicle=FakeVehicle(tau_s=0.1), heartbeat_hz=5.0
-        ).start()
+        fake = FakeVehicle(tau_s=0.1)
+        vt = VehicleThread([f"udpout:127.0.0.1:{port}"], fake, fake.step, heartbeat_hz=5.0)
+        vt.start()
         system = m.first_autopilot(10.0)
         assert system is not None, "MAVSDK did not discover the vehicle within 10 s"
         yield SimpleNamespace(
