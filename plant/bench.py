@@ -25,6 +25,7 @@ import pybullet as pb
 from hil_bridge.codec import Encoder
 from hil_bridge.records import ActuatorFrame
 from plant.events import AttachPayload
+from plant.frames import enu_from_ned
 from plant.setup import PlantSetup
 from plant.simulator import Simulator
 
@@ -69,7 +70,7 @@ def _pct(values: list[float], p: float) -> float:
 def _pybullet_reference(n: int) -> tuple[float, float]:
     c = pb.connect(pb.DIRECT)
     try:
-        pb.setGravity(0, 0, -9.81, physicsClientId=c)
+        pb.setGravity(*enu_from_ned((0.0, 0.0, 9.81)), physicsClientId=c)
         pb.setTimeStep(1e-3, physicsClientId=c)
         col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=(0.15, 0.15, 0.04),
                                       physicsClientId=c)

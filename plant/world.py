@@ -76,7 +76,7 @@ class World:
             )
         self.client = client
         c = client
-        pb.setGravity(0.0, 0.0, -gravity_m_s2, physicsClientId=c)
+        pb.setGravity(*frames.enu_from_ned((0.0, 0.0, gravity_m_s2)), physicsClientId=c)
         pb.setTimeStep(dt_s, physicsClientId=c)
         pb.setPhysicsEngineParameter(
             numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=c
@@ -133,8 +133,8 @@ class World:
             baseMass=mass.mass_kg,
             baseCollisionShapeIndex=self._collision,
             baseVisualShapeIndex=self._visual,
-            basePosition=(0.0, 0.0, 0.0),
-            baseOrientation=(0.0, 0.0, 0.0, 1.0),
+            basePosition=pos,  # the inertial-frame pose is set right below
+            baseOrientation=orn,
             baseInertialFramePosition=pos_L,
             baseInertialFrameOrientation=orn_LP,
             physicsClientId=c,

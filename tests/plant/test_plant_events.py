@@ -34,15 +34,25 @@ def _omega(row) -> np.ndarray:
 
 def test_payload_moves_the_centre_of_mass_as_computed(make_sim):
     # GIVEN 80 g attached at (0.1237, 0.1237, 0) m at mission time 0 WHEN the first armed
-    # tick runs THEN the CoM PyBullet holds is at m_p r / (m + m_p) from the body origin
+    # tick runs THEN the centre of mass PyBullet integrates (its base position) sits at
+    # m_p r / (m + m_p) from the airframe's origin (the centre of its collision box, which
+    # stays where the body is)
+    import pybullet as pb
+
     sim = make_sim(PlantSetup(events=(AttachPayload(0, M_P, R_P),)))
     u = sim.setup.vehicle.hover_command(M_P)
     sim.advance(actuator(sim.t_us, (u,) * 4))
     c_expected = np.array(R_P) * M_P / (0.8 + M_P)
     assert np.allclose(sim.mass_properties.com_B_m, c_expected, atol=1e-15)
+    w = sim.world
+    lo, hi = pb.getAABB(w.body, -1, physicsClientId=w.client)
+    box_centre_N = frames.ned_from_enu(tuple(0.5 * (a + b) for a, b in zip(lo, hi)))
+    com_N = frames.ned_from_enu(pb.getBasePositionAndOrientation(
+        w.body, physicsClientId=w.client)[0])
     s = sim.state
-    c_N = np.subtract(sim.world.com_position_N_m(), s.p_N_m)
-    assert np.allclose(frames.rotate_inv(s.q_NB, tuple(c_N)), c_expected, atol=1e-9)
+    assert np.allclose(box_centre_N, s.p_N_m, atol=1e-6)  # AABB margin aside, exact
+    c_B = frames.rotate_inv(s.q_NB, tuple(np.subtract(com_N, box_centre_N)))
+    assert np.allclose(c_B, c_expected, atol=1e-6)
     assert abs(c_expected[0] - 0.01125) < 1e-4  # the 11 mm of paper_errata item 7
     assert sim.payload_kg == pytest.approx(M_P, abs=1e-15)
 
