@@ -59,7 +59,6 @@ N_CONTROLS = 16
 _ZEROS16 = (0.0,) * N_CONTROLS
 
 AIRBORNE_HEIGHT_M = 0.25  # above this at arming the design rotor model starts at hover trim
-OFFBOARD_TIMEOUT_US = 500_000  # an offboard set point older than this is not flown
 TRUTH_STALE_US = 20_000  # older ground truth: the complementary filter stands in
 
 
@@ -449,11 +448,10 @@ class FlightCore:
         gen = self.generator
         offboard = None
         if self.mode == MODE_OFFBOARD:
-            sp = self._offboard
-            if sp is not None and t - sp.t_us <= OFFBOARD_TIMEOUT_US:
-                offboard = sp
-                if sp.q_NB_sp is not None:
-                    q_r = quat.normalize(sp.q_NB_sp)
+            # set-point loss is the ground link's business (wall clock: it switches to HOLD)
+            offboard = self._offboard
+            if offboard is not None and offboard.q_NB_sp is not None:
+                q_r = quat.normalize(offboard.q_NB_sp)
         # hedge ν_h of the generator (previous tick's unachieved acceleration), C components
         if self._tg_hedge:
             hb = self._hedge_B

@@ -1,0 +1,107 @@
+"""``quadhil vehicle``: the vehicle process, the paper's controller on the HIL link.
+
+    quadhil vehicle --hil tcp:127.0.0.1:4560 --arm --mission missions/data/flight_test_2.toml
+    quadhil vehicle --hil udpout:127.0.0.1:14560 --api udpout:127.0.0.1:14540 --log vehicle.csv
+    quadhil vehicle --hil /dev/ttyACM0,921600 --estimator truth
+
+The vehicle is a client of the HIL link (PX4 convention: the plant listens on TCP 4560 or
+UDP 14560). Disarmed until armed: ``--arm`` arms at start (it flies from its first sensor
+frame), otherwise a ground station arms it over ``--api``. ``--mission`` feeds the
+mission's controller events to the onboard sequencer and takes its design model, parameters,
+estimator, geometry and rate; explicit flags win over the mission's values. Runs until
+SIGINT/SIGTERM (or ``--max-wall-s``); exit status 0 on a clean stop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+
+from controller.params import GEOMETRIES
+from controller.setup import ESTIMATORS, SetupError, VehicleSetup
+
+DEFAULT_HIL = "tcp:127.0.0.1:4560"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    p = parser
+    p.add_argument("--hil", default=DEFAULT_HIL, metavar="URL",
+                   help=f"HIL link: tcp:HOST:PORT, udpout:HOST:PORT, udpin:HOST:PORT, "
+                        f"tcpin:HOST:PORT or DEVICE,BAUD (default {DEFAULT_HIL})")
+    p.add_argument("--estimator", choices=ESTIMATORS, default=None,
+                   help="filter: complementary filter on HIL_SENSOR (default); truth: "
+                        "HIL_STATE_QUATERNION")
+    p.add_argument("--geometry", choices=GEOMETRIES, default=None,
+                   help="motor order and spin, must match the plant's (default paper)")
+    p.add_argument("--arm", action="store_true", help="arm at start")
+    p.add_argument("--mission", default=None, metavar="FILE",
+                   help="mission file: design model, [controller] parameters, events")
+    p.add_argument("--api", action="append", default=[], metavar="URL",
+                   help="ground link for MAVSDK / QGC (repeatable), e.g. "
+                        "udpout:127.0.0.1:14540")
+    p.add_argument("--log", default=None, metavar="vehicle.csv", help="write the tick log")
+    p.add_argument("--rate-hz", type=int, default=None,
+                   help="tick rate of the plant's HIL_SENSOR (default 1000)")
+    p.add_argument("--signing-key", default=None, metavar="KEY",
+                   help="MAVLink 2 signing of the HIL link: 64 hex digits or a key file")
+    p.add_argument("--link-timeout-s", type=float, default=1.0,
+                   help="disarm when no HIL_SENSOR came for this long (default 1)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a parameter of the table (repeatable), e.g. ADAPTIVE=1")
+    p.add_argument("--max-wall-s", type=float, default=None,
+                   help="stop after this much wall time (batch runs)")
+
+
+def build_setup(args: argparse.Namespace) -> VehicleSetup:
+    """The VehicleSetup of the mission (if any) with the command-line overrides."""
+    if args.mission:
+        from missions.mission_file import load_mission
+
+        setup = load_mission(args.mission).vehicle_setup()
+    else:
+        setup = VehicleSetup()
+    changes = {}
+    if args.estimator is not None:
+        changes["estimator"] = args.estimator
+    if args.geometry is not None:
+        changes["geometry"] = args.geometry
+    if args.rate_hz is not None:
+        changes["rate_hz"] = args.rate_hz
+    if args.param:
+        overrides = dict(setup.param_overrides)
+        for item in args.param:
+            name, sep, value = item.partition("=")
+            if not sep or not name:
+                raise SetupError(f"--param {item!r}: expected NAME=VALUE")
+            try:
+                overrides[name.strip()] = float(value)
+            except ValueError:
+                raise SetupError(f"--param {item!r}: {value!r} is not a number") from None
+        changes["param_overrides"] = overrides
+    return replace(setup, **changes) if changes else setup
+
+
+def main(args: argparse.Namespace) -> int:
+    from controller.vehicle import Vehicle, install_signal_handlers
+
+    try:
+        setup = build_setup(args)
+    except (ValueError, OSError) as exc:
+        print(f"quadhil vehicle: {exc}", file=sys.stderr)
+        return 2
+    try:
+        vehicle = Vehicle(setup, args.hil, api_urls=args.api, arm=args.arm, log_path=args.log,
+                          signing_key=args.signing_key, link_timeout_s=args.link_timeout_s)
+    except (ValueError, OSError) as exc:
+        print(f"quadhil vehicle: {exc}", file=sys.stderr)
+        return 2
+    with vehicle:
+        install_signal_handlers(vehicle)
+        rc = vehicle.run(max_wall_s=args.max_wall_s)
+        c = vehicle.core.counters
+        vehicle.say(f"stopped: {c['ticks']} ticks, {vehicle.links_lost} link losses, "
+                    f"{c['bad_sensor_frames']} bad sensor frames")
+        if vehicle.link is not None:
+            vehicle.say(vehicle.link.counters.snapshot().format(args.hil))
+    return rc

@@ -1,0 +1,198 @@
+"""The vehicle process: the flight core on the HIL link, hosting the ground link (glue only).
+
+    vehicle = Vehicle(setup, "tcp:127.0.0.1:4560", arm=True, log_path="vehicle.csv")
+    vehicle.run()                      # until SIGINT/SIGTERM (or ``stop()``, ``max_wall_s``)
+
+One loop, one thread (like PX4's mc_att_control module around its AttitudeControl):
+
+* the HIL link (``hil_bridge``): ``ControllerEnd.poll`` gives each distinct HIL_SENSOR once;
+  the core answers it with exactly one HIL_ACTUATOR_CONTROLS. TCP: the client dials again
+  every 50 ms until the plant listens (the bridge's transport); UDP: a HEARTBEAT every
+  0.5 s until sensor data flows, so the plant's server learns our address. A serial device
+  (``/dev/ttyACM0,921600``) works the same way.
+* With ``estimator = "truth"`` the plant is asked for HIL_STATE_QUATERNION at the tick rate
+  (COMMAND_LONG SET_MESSAGE_INTERVAL), once sensor data flows.
+* Link lost: no sensor frame for ``link_timeout_s`` (1 s) of wall time once it flowed: the
+  vehicle disarms and says so (stderr and STATUSTEXT), then waits for a new plant.
+* The ground link, if URLs are given: ``GroundLink(urls, vehicle=core)``, serviced once per
+  loop iteration (non-blocking), closed at exit.
+* The tick log (``vehicle.csv``, ``VEHICLE_LOG_COLUMNS``) through ``hil_bridge.ticklog``.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+from collections.abc import Sequence
+from typing import TextIO
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+from controller.setup import VehicleSetup
+from hil_bridge.link import MavLink
+from hil_bridge.lockstep import ControllerEnd
+from hil_bridge.records import ActuatorFrame
+from hil_bridge.ticklog import TickLog
+from hil_bridge.transport import open_transport
+
+MSG_ID_HIL_STATE_QUATERNION = 115
+MAV_SEVERITY_WARNING = 4
+POLL_S = 0.002  # longest wait for a sensor frame before the ground link is serviced
+IDLE_POLL_S = 0.05  # without a ground link (poll returns as soon as a frame comes)
+TRUTH_REQUEST_S = 1.0  # repeat the truth-stream request this often while none arrives
+
+
+class Vehicle:
+    """The vehicle process of one setup.
+
+    setup : VehicleSetup; hil_url : the HIL connection string (``tcp:``, ``udpout:``,
+    ``udpin:``, ``tcpin:`` or a serial device); api_urls : ground-link URLs (MAVSDK, QGC);
+    arm : arm at once (it flies from its first sensor frame); log_path : tick log;
+    signing_key : MAVLink 2 key of the HIL link; link_timeout_s : wall time without sensor
+    frames after which the link counts as lost; out : where status lines go.
+    """
+
+    def __init__(
+        self,
+        setup: VehicleSetup,
+        hil_url: str,
+        *,
+        api_urls: Sequence[str] = (),
+        arm: bool = False,
+        log_path: str | os.PathLike | None = None,
+        signing_key: bytes | str | None = None,
+        link_timeout_s: float = 1.0,
+        out: TextIO | None = None,
+    ) -> None:
+        if not link_timeout_s > 0.0:
+            raise ValueError(f"link_timeout_s = {link_timeout_s!r} must be > 0")
+        self.out = out if out is not None else sys.stderr
+        self.setup = setup
+        self.core = FlightCore(setup, frame_type=ActuatorFrame)
+        self.link_timeout_s = link_timeout_s
+        self._stop = False
+        self.link: MavLink | None = None
+        self.ground = None
+        self.log: TickLog | None = None
+        try:
+            self.link = MavLink(open_transport(hil_url), system_id=1, component_id=1,
+                                signing=signing_key)
+            self.end = ControllerEnd(self.link)
+            if api_urls:
+                from controller.ground_link import GroundLink
+
+                self.ground = GroundLink(list(api_urls), vehicle=self.core)
+            if log_path is not None:
+                self.log = TickLog(log_path, VEHICLE_LOG_COLUMNS)
+        except Exception:
+            self.close()
+            raise
+        if arm:
+            self.core.arm()
+        self.hil_url = hil_url
+        self.links_lost = 0
+        self._last_sensor_wall: float | None = None
+        self._truth_requested_wall = -1e9
+
+    # -- control -------------------------------------------------------------------------
+    def stop(self) -> None:
+        """Ask the loop to end after the current iteration (signal-safe)."""
+        self._stop = True
+
+    def say(self, text: str) -> None:
+        print(f"quadhil vehicle: {text}", file=self.out, flush=True)
+
+    def status(self, text: str) -> None:
+        """A status line on stderr and, with a ground link, a STATUSTEXT warning."""
+        self.say(text)
+        if self.ground is not None:
+            self.ground.status_text(MAV_SEVERITY_WARNING, text)
+
+    # -- the loop ------------------------------------------------------------------------
+    def run(self, *, max_wall_s: float | None = None, max_ticks: int | None = None) -> int:
+        """Fly until stopped; 0 on a clean stop. ``max_wall_s`` / ``max_ticks`` end the loop
+        (tests, batch runs)."""
+        core, end, ground, log = self.core, self.end, self.ground, self.log
+        start = time.monotonic()
+        ticks = 0
+        self.say(f"on {self.hil_url} ({self.setup.estimator} estimator, geometry "
+                 f"{self.setup.geometry}, {self.setup.rate_hz} Hz)"
+                 + (", armed" if core.armed else ", disarmed until armed"))
+        wait = POLL_S if ground is not None else IDLE_POLL_S
+        while not self._stop:
+            sensor = end.poll(wait)
+            now = time.monotonic()
+            if sensor is not None:
+                core.set_gps(end.latest_gps)
+                act = core.step(sensor, end.latest_truth)
+                end.answer(act)
+                if log is not None:
+                    log.append(core.log_row())
+                if self._last_sensor_wall is None:
+                    self.say(f"sensor data flowing (first frame at {sensor.t_us} µs)")
+                self._last_sensor_wall = now
+                ticks += 1
+                if self.setup.estimator == "truth":
+                    self._want_truth(now, sensor.t_us)
+            elif (self._last_sensor_wall is not None
+                  and now - self._last_sensor_wall > self.link_timeout_s):
+                self._link_lost(now)
+            if ground is not None:
+                ground.service(now)
+            if max_ticks is not None and ticks >= max_ticks:
+                break
+            if max_wall_s is not None and now - start >= max_wall_s:
+                break
+        return 0
+
+    def _want_truth(self, now: float, t_us: int) -> None:
+        truth = self.end.latest_truth
+        if truth is not None and t_us - truth.t_us <= 2 * self.core.dt_us:
+            return
+        if now - self._truth_requested_wall < TRUTH_REQUEST_S:
+            return
+        self._truth_requested_wall = now
+        self.link.send(mavlink.MAVLink_command_long_message(
+            1, 200, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, MSG_ID_HIL_STATE_QUATERNION,
+            self.core.dt_us, 0, 0, 0, 0, 0,
+        ))
+
+    def _link_lost(self, now: float) -> None:
+        self.links_lost += 1
+        self._last_sensor_wall = None
+        if self.core.armed:
+            self.core.disarm()
+            self.status(f"HIL link lost (no HIL_SENSOR for {self.link_timeout_s:g} s), "
+                        "disarmed")
+        else:
+            self.status(f"HIL link lost (no HIL_SENSOR for {self.link_timeout_s:g} s)")
+
+    # -- teardown ------------------------------------------------------------------------
+    def close(self) -> None:
+        for part in (self.log, self.ground, self.link):
+            if part is not None:
+                try:
+                    part.close()
+                except Exception as exc:  # closing the rest matters more than this one
+                    print(f"quadhil vehicle: closing {type(part).__name__}: {exc}",
+                          file=self.out)
+        self.log = self.ground = self.link = None
+
+    def __enter__(self) -> Vehicle:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def install_signal_handlers(vehicle: Vehicle) -> None:
+    """SIGINT / SIGTERM end the loop cleanly (logs flushed, links closed)."""
+
+    def handler(signum, frame):
+        vehicle.stop()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
