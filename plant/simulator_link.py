@@ -291,20 +291,27 @@ class PlantLoop:
                 self._progress()
 
     def _wait_strict(self) -> ActuatorFrame | None:
-        """Strict wait in slices so a lost peer ends the run at once instead of timing out."""
+        """``SimulatorEnd.wait_reply`` for strict, in slices, so that a lost peer ends the
+        run at once instead of after the reply timeout (None: peer lost)."""
         end = self.end
-        act = end.poll_reply(_SLICE_S)
-        if act is not None:
-            return act
-        give_up = time.perf_counter() + end.reply_timeout_s - _SLICE_S
+        timeout = end.reply_timeout_s
+        give_up = time.perf_counter() + timeout
         while True:
-            if end.peer_lost:
-                return None
-            act = end.poll_reply(_SLICE_S)
+            act = end.poll_reply(min(_SLICE_S, max(0.0, give_up - time.perf_counter())))
             if act is not None:
                 return act
+            if end.peer_lost:
+                return None
             if time.perf_counter() >= give_up:
-                return end.wait_reply()  # the last slice; raises LockstepTimeout
+                c = self.link.counters
+                c.missing_replies += 1
+                snap = c.snapshot()
+                raise LockstepTimeout(
+                    f"lockstep (strict): no HIL_ACTUATOR_CONTROLS answering tick {end.tick} "
+                    f"(time_usec {end.t_us}) within {timeout} s\n"
+                    + snap.format(self.link.transport.url),
+                    tick=end.tick, t_us=end.t_us, counters=snap,
+                )
 
     def _run_realtime(self, max_ticks: int | None) -> str:
         sim = self.sim

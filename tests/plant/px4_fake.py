@@ -62,11 +62,13 @@ class FakePx4:
         return self.mav.parse_buffer(data) or []
 
     def fly(self, *, answer_until: int, motor: float = 0.0, stop_after_s: float = 10.0,
-            mode: int = 129) -> Seen:
+            mode: int = 129, silent_first_s: float = 0.0) -> Seen:
         """Answer the first ``answer_until`` HIL_SENSOR frames, then only listen; stop when
-        the simulator closes or after ``stop_after_s``."""
+        the simulator closes or after ``stop_after_s``. During the first ``silent_first_s``
+        nothing is answered (an autopilot still booting)."""
         s = self.seen
-        end = time.monotonic() + stop_after_s
+        start = time.monotonic()
+        end = start + stop_after_s
         controls = [motor] * 4 + [0.0] * 12
         try:
             while time.monotonic() < end:
@@ -74,6 +76,8 @@ class FakePx4:
                     kind = m.get_type()
                     if kind == "HIL_SENSOR":
                         s.sensors.append(m)
+                        if time.monotonic() - start < silent_first_s:
+                            continue
                         if s.answered < answer_until:
                             self.send(mavlink.MAVLink_hil_actuator_controls_message(
                                 m.time_usec, controls, mode, 1))

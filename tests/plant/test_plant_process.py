@@ -138,6 +138,33 @@ def test_strict_policy_stops_naming_the_tick_when_no_reply_comes(plant_process):
     assert len(seen.sensors) == 6
 
 
+@pytest.mark.parametrize("policy", ["px4", "strict"])
+def test_boot_phase_holds_the_vehicle_until_the_first_reply(plant_process, policy):
+    # GIVEN a peer that answers nothing for its first 0.3 s (booting) WHEN the plant waits
+    # THEN px4: held ticks run on the wall clock at 250 Hz (about 75 distinct time_usec, the
+    # vehicle still: accel −g); strict: tick 0's frames are re-sent unchanged every 20 ms;
+    # either way lockstep then runs the full mission from the first reply
+    p, port, lines = plant_process("--policy", policy, "--rate-hz", "250", "--start", "ground",
+                                   "--duration-s", "0.2")
+    px4 = FakePx4(port)
+    try:
+        seen = px4.fly(answer_until=10**9, silent_first_s=0.3, stop_after_s=10.0)
+    finally:
+        px4.close()
+    text = _finish(p, lines)
+    assert p.returncode == 0, text
+    times = [m.time_usec for m in seen.sensors]
+    distinct = sorted(set(times))
+    if policy == "px4":
+        boot = len(distinct) - 50
+        assert 40 <= boot <= 120, boot
+        assert all(abs(m.zacc + 9.81) < 0.5 for m in seen.sensors[:boot])
+    else:
+        assert times[:5] == [4000] * 5 and 8 <= times.count(4000) <= 30
+        assert distinct == [4000 * (k + 1) for k in range(50)]
+    assert "ended (duration)" in text
+
+
 def test_garbage_on_the_link_is_counted_and_skipped(plant_process):
     # GIVEN a running lockstep flight WHEN the peer sends garbage bytes between its replies
     # THEN the run completes and the counters show the skipped bytes
