@@ -100,6 +100,8 @@ class Simulator:
         self.gps = Gps(s, gens[3])
         self.rotors = Rotors(v, self.geometry, self.physics_dt_s)
         self._mass_stack: list[MassProperties] = [vehicle_mass_properties(v)]
+        self._payload_stack: list[float] = []
+        self._payload_kg = 0.0
         self._held = setup.start == "hover"
         q0 = frames.quat_from_euler_zyx(0.0, 0.0, setup.start_yaw_rad)
         if setup.start == "hover":
@@ -137,7 +139,7 @@ class Simulator:
         self._mag = (0.0, 0.0, 0.0)
         self._baro = (0.0, 0.0, 0.0)
         self._row: tuple | None = None
-        self._specific_force_B = frames.rotate_inv(q0, (0.0, 0.0, -self._g))
+        self._specific_force_B = frames.rotate_inv(self._state.q_NB, (0.0, 0.0, -self._g))
         self._frames = self._sample()
 
     # -- public API ------------------------------------------------------------------------
@@ -172,7 +174,8 @@ class Simulator:
 
     @property
     def payload_kg(self) -> float:
-        return self._mass_stack[-1].mass_kg - self._mass_stack[0].mass_kg
+        """Total mass of the payloads attached now [kg] (their sum, exactly)."""
+        return self._payload_kg
 
     @property
     def specific_force_B_m_s2(self) -> tuple[float, float, float]:
@@ -310,10 +313,14 @@ class Simulator:
             if isinstance(ev, AttachPayload):
                 mp = add_point_mass(self._mass_stack[-1], ev.mass_kg, ev.position_B_m)
                 self._mass_stack.append(mp)
+                self._payload_stack.append(ev.mass_kg)
+                self._payload_kg = sum(self._payload_stack)
                 self.world.set_mass_properties(mp)
                 self._state = self.world.read()
             elif isinstance(ev, DetachPayload):
                 self._mass_stack.pop()
+                self._payload_stack.pop()
+                self._payload_kg = sum(self._payload_stack)
                 self.world.set_mass_properties(self._mass_stack[-1])
                 self._state = self.world.read()
             elif isinstance(ev, Disturbance):

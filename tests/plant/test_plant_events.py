@@ -54,7 +54,7 @@ def test_payload_moves_the_centre_of_mass_as_computed(make_sim):
     c_B = frames.rotate_inv(s.q_NB, tuple(np.subtract(com_N, box_centre_N)))
     assert np.allclose(c_B, c_expected, atol=1e-6)
     assert abs(c_expected[0] - 0.01125) < 1e-4  # the 11 mm of paper_errata item 7
-    assert sim.payload_kg == pytest.approx(M_P, abs=1e-15)
+    assert sim.payload_kg == M_P
 
 
 def test_payload_at_hover_produces_the_gravity_torque_m_g_r(make_sim):
