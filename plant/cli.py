@@ -26,8 +26,9 @@ DEFAULT_HIL = "tcpin:127.0.0.1:4560"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = parser
     p.add_argument("--hil", default=None, metavar="URL",
-                   help=f"link to serve: tcpin:HOST:PORT, udpin:HOST:PORT, DEVICE,BAUD "
-                        f"(default {DEFAULT_HIL})")
+                   help=f"link to serve: tcpin:HOST:PORT (PX4 dials it), udpin:HOST:PORT, "
+                        f"DEVICE,BAUD (serial), or udpout:HOST:PORT for PX4's UDP mode "
+                        f"(simulator_mavlink -u, where PX4 binds) (default {DEFAULT_HIL})")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default=None,
                    help="lockstep (one tick per reply, default) or realtime (wall clock, "
                         "zero-order hold)")
