@@ -21,13 +21,15 @@ def _col(rows, name):
     return np.array([r[COL[name]] for r in rows])
 
 
-def test_hover_command_holds_the_vehicle_still(make_sim):
-    # GIVEN a hover start WHEN the computed hover command is answered for 2 s THEN the
-    # vertical acceleration stays below 0.02 m/s² and the rotors at sqrt(m g / (4 c_f))
-    sim = make_sim(PlantSetup(start="hover", start_height_m=1.5))
+@pytest.mark.parametrize("rate_hz", [1000, 250])
+def test_hover_command_holds_the_vehicle_still(make_sim, rate_hz):
+    # GIVEN a hover start (at 1 kHz, and at 250 Hz with 4 physics sub-steps) WHEN the
+    # computed hover command is answered for 2 s THEN the vertical acceleration stays below
+    # 0.02 m/s² and the rotors at sqrt(m g / (4 c_f))
+    sim = make_sim(PlantSetup(start="hover", start_height_m=1.5, rate_hz=rate_hz))
     v = sim.setup.vehicle
     u = v.hover_command()
-    rows = fly(sim, (u, u, u, u), 2000)
+    rows = fly(sim, (u, u, u, u), 2 * rate_hz)
     a_d = np.diff(_col(rows, "vel_d_m_s")) / sim.dt_s
     assert np.max(np.abs(a_d)) < 0.02
     w_expected = math.sqrt(v.mass_kg * v.gravity_m_s2 / (4.0 * v.thrust_coefficient_N_s2_rad2))
