@@ -359,6 +359,12 @@ class PlantLoop:
             if latest is None:
                 sim.advance_held()  # boot: held still until the first actuator frame
                 self.boot_ticks += 1
+                if time.perf_counter() - self._t0_wall > self.boot_timeout_s:
+                    raise PlantRunError(
+                        f"plant: no HIL_ACTUATOR_CONTROLS within {self.boot_timeout_s} s "
+                        f"({self.boot_ticks} held ticks sent)\n"
+                        + c.snapshot().format(self.link.transport.url)
+                    )
                 continue
             if not got_current:
                 c.missing_replies += 1
