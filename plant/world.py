@@ -18,11 +18,12 @@ test in ``tests/plant``:
 * Base velocities are clamped to ``maxJointVelocity`` (default 100 m/s and 100 rad/s): raised
   to ``MAX_BASE_VELOCITY``.
 * The base integration includes the gyroscopic term ω × Jω, but explicitly (forward Euler
-  on ω, then the pose with the new ω). At 1 kHz a 5 rad/s torque-free tumble near the
-  intermediate axis then gains 0.7 % angular momentum in 10 s and its attitude leaves an
-  accurate solution by 9°. ``apply_wrench`` therefore adds the correction torque
-  ω×Jω − ω_m×Jω_m with the Heun midpoint ω_m = ω + ½ Δt J⁻¹(τ − ω×Jω): PyBullet's explicit
-  gyroscopic term is replaced by a second-order one (0.08° and 0.14 % over 10 s).
+  on ω, then the pose with the new ω). At 1 kHz a 10 rad/s torque-free tumble near the
+  intermediate axis (J = diag(5, 7, 11)e-3 kg m²) then drifts 1.6 % in angular momentum over
+  10 s and its attitude leaves an RK4 solution by 1.7° within 2 s. ``apply_wrench``
+  therefore adds the correction torque ω×Jω − ω_m×Jω_m with the Heun midpoint
+  ω_m = ω + ½ Δt J⁻¹(τ − ω×Jω): PyBullet's explicit gyroscopic term is replaced by a
+  second-order one (0.11° over 2 s, 0.20 % over 10 s; tests/plant/test_plant_rigid_body).
 * A payload changes mass, centre of mass and the inertia tensor (with products): the base
   cannot move its inertial frame in place (``changeDynamics`` sets only mass and the
   diagonal), so ``set_mass_properties`` rebuilds the base with the new inertial frame and
