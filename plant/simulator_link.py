@@ -58,7 +58,8 @@ class PlantRunResult:
         flight started, or while no duration was set), "ticks" (``max_ticks`` reached).
     ticks : ticks simulated with an actuator frame (logged rows); boot_ticks : held boot
         ticks; flight_ticks : ticks after flight start.
-    sim_time_s : simulation time of the last tick; wall_time_s : wall time of the run.
+    sim_time_s : simulation time of the last tick; wall_time_s : wall time of the run from
+        the peer's arrival (boot included).
     invalid_commands : non-finite motor commands seen (the motor kept its last command).
     link_losses : real-time mode, times the link went silent for ``link_loss_s``.
     counters : the link counters at the end (``LinkCountersSnapshot``).
@@ -195,6 +196,8 @@ class PlantLoop:
         self._next_progress = self._t0_wall + 2.0
         try:
             self._wait_for_peer()
+            self._t0_wall = time.perf_counter()  # wall time and real-time factor from here
+            self._next_progress = self._t0_wall + 2.0
             if self.mode == "lockstep":
                 ended = self._run_lockstep(max_ticks)
             else:
