@@ -1,0 +1,519 @@
+"""MAVLink 2 framing of the four HIL messages, bit-exact with pymavlink, without its overhead.
+
+The fast path packs and unpacks the payload of ``HIL_SENSOR`` (107), ``HIL_ACTUATOR_CONTROLS``
+(93), ``HIL_GPS`` (113) and ``HIL_STATE_QUATERNION`` (115) with one precompiled
+``struct.Struct`` each, in the wire order of pymavlink's generated common dialect (fields
+sorted by type size), and frames them as MAVLink 2:
+
+    0xFD | len | incompat | compat | seq | sysid | compid | msgid (3 B LE) | payload | crc (2 B LE)
+    [| link_id | timestamp (6 B LE) | signature (6 B)]   when incompat bit 0 (signed) is set
+
+* The payload's trailing zero bytes are cut on send (keeping at least one byte), and a short
+  payload is zero-extended on receive, as the MAVLink 2 spec and pymavlink do.
+* The checksum is CRC-16/MCRF4XX (X.25) over everything after the magic byte plus the
+  message's ``crc_extra`` byte; it is computed by ``fastcrc`` (Rust), the implementation
+  pymavlink itself uses, with a table-driven pure-Python fallback.
+* Message ids, field order and ``crc_extra`` come from ``pymavlink.dialects.v20.common``;
+  every other message of that dialect is framed from pymavlink's own payload packer.
+
+Record <-> wire units: HIL_SENSOR is SI (gauss, hPa) as in the records; HIL_GPS carries degE7,
+mm, cm and cm/s, cdeg; HIL_STATE_QUATERNION carries degE7, mm, cm/s and mG. Encoding then
+decoding gives back the record up to float32 rounding and that quantisation. Fixed-point
+fields saturate at their range (a crash can exceed 32 g); a non-finite value in a
+fixed-point field is an error (``ValueError`` naming the field).
+
+Pure module: no I/O, no clock. Signing is injected (``hil_bridge.signing.Signer``).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from hil_bridge.records import (
+    FIELDS_ACCEL,
+    FIELDS_BARO,
+    FIELDS_DIFF_PRESSURE,
+    FIELDS_GYRO,
+    FIELDS_MAG,
+    N_CONTROLS,
+    ActuatorFrame,
+    GpsFrame,
+    GroundTruthFrame,
+    SensorFrame,
+)
+
+MAGIC_V2 = 0xFD
+HEADER_LEN = 10
+CRC_LEN = 2
+SIGNATURE_LEN = 13  # link id (1) + timestamp (6) + signature (6)
+IFLAG_SIGNED = 0x01
+MAX_PAYLOAD_LEN = 255
+
+MSG_ID_HIL_ACTUATOR_CONTROLS = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS  # 93
+MSG_ID_HIL_SENSOR = mavlink.MAVLINK_MSG_ID_HIL_SENSOR  # 107
+MSG_ID_HIL_GPS = mavlink.MAVLINK_MSG_ID_HIL_GPS  # 113
+MSG_ID_HIL_STATE_QUATERNION = mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION  # 115
+HIL_MSG_IDS = frozenset(
+    (MSG_ID_HIL_ACTUATOR_CONTROLS, MSG_ID_HIL_SENSOR, MSG_ID_HIL_GPS, MSG_ID_HIL_STATE_QUATERNION)
+)
+
+STANDARD_GRAVITY_M_S2 = 9.80665  # mG <-> m/s² (PX4 CONSTANTS_ONE_G)
+
+# crc_extra of every message of the dialect, as one byte ready to append.
+CRC_EXTRA: dict[int, bytes] = {
+    msgid: bytes((cls.crc_extra,)) for msgid, cls in mavlink.mavlink_map.items()
+}
+# Full (untruncated) payload length of every message of the dialect.
+PAYLOAD_LEN: dict[int, int] = {
+    msgid: cls.unpacker.size for msgid, cls in mavlink.mavlink_map.items()
+}
+
+
+def _crc_table() -> tuple[int, ...]:
+    table = []
+    for byte in range(256):
+        crc = byte
+        for _ in range(8):
+            crc = (crc >> 1) ^ 0x8408 if crc & 1 else crc >> 1
+        table.append(crc)
+    return tuple(table)
+
+
+_TABLE = _crc_table()
+
+
+def crc_x25_python(data: bytes, crc: int = 0xFFFF) -> int:
+    """CRC-16/MCRF4XX of ``data`` (reflected poly 0x1021, init 0xFFFF): the MAVLink checksum."""
+    table = _TABLE
+    for b in data:
+        crc = (crc >> 8) ^ table[(crc ^ b) & 0xFF]
+    return crc
+
+
+crc_x25: Callable[..., int] = mavlink.mcrf4xx if mavlink.mcrf4xx is not None else crc_x25_python
+
+# Payload layouts, in pymavlink's wire order (checked against the dialect below).
+_SENSOR = struct.Struct("<QfffffffffffffIB")
+_ACTUATOR = struct.Struct("<QQ16fB")
+_GPS = struct.Struct("<QiiiHHHhhhHBBBH")
+_TRUTH = struct.Struct("<Q4ffffiiihhhHHhhh")
+_HDR = struct.Struct("<BBBBBBHB")  # header after the magic byte
+_CRC = struct.Struct("<H")
+
+for _struct, _cls in (
+    (_SENSOR, mavlink.MAVLink_hil_sensor_message),
+    (_ACTUATOR, mavlink.MAVLink_hil_actuator_controls_message),
+    (_GPS, mavlink.MAVLink_hil_gps_message),
+    (_TRUTH, mavlink.MAVLink_hil_state_quaternion_message),
+):
+    if _struct.format != _cls.unpacker.format:  # pragma: no cover - guards a dialect change
+        raise ImportError(
+            f"pymavlink's {_cls.msgname} layout {_cls.unpacker.format!r} differs from the "
+            f"bridge's {_struct.format!r}: update hil_bridge.codec"
+        )
+
+_SENSOR_LEN = _SENSOR.size
+_ACTUATOR_LEN = _ACTUATOR.size
+_GPS_LEN = _GPS.size
+_TRUTH_LEN = _TRUTH.size
+_ZEROS = bytes(MAX_PAYLOAD_LEN)
+_X_SENSOR = CRC_EXTRA[MSG_ID_HIL_SENSOR]
+_X_ACTUATOR = CRC_EXTRA[MSG_ID_HIL_ACTUATOR_CONTROLS]
+_X_GPS = CRC_EXTRA[MSG_ID_HIL_GPS]
+_X_TRUTH = CRC_EXTRA[MSG_ID_HIL_STATE_QUATERNION]
+_PAD_CONTROLS = (0.0,) * N_CONTROLS
+
+
+class EncodeError(ValueError):
+    """A record that cannot be put on the wire (out-of-range integer, non-finite fixed-point)."""
+
+
+# --------------------------------------------------------------------------- fixed point
+
+
+def _fixed(value: float, scale: float, lo: int, hi: int, name: str) -> int:
+    """round(value * scale) saturated to [lo, hi]; a non-finite value is an error."""
+    x = value * scale
+    if x != x or x in (math.inf, -math.inf):
+        raise EncodeError(f"{name} = {value!r} is not finite and has no fixed-point encoding")
+    v = round(x)
+    return lo if v < lo else hi if v > hi else v
+
+
+def _fixed_or_unknown(value: float, scale: float, hi: int, unknown: int) -> int:
+    """Unsigned fixed point whose non-finite value means 'unknown' (UINT16_MAX in MAVLink)."""
+    x = value * scale
+    if x != x or x in (math.inf, -math.inf):
+        return unknown
+    v = round(x)
+    return 0 if v < 0 else hi if v > hi else v
+
+
+# --------------------------------------------------------------------------- payloads
+
+
+def pack_sensor(r: SensorFrame) -> bytes:
+    """Untruncated HIL_SENSOR payload (65 B) of a SensorFrame."""
+    a = r.accel_B_m_s2
+    g = r.gyro_B_rad_s
+    m = r.mag_B_gauss
+    try:
+        return _SENSOR.pack(
+            r.t_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2],
+            r.abs_pressure_hPa, r.diff_pressure_hPa, r.pressure_alt_m, r.temperature_degC,
+            r.fields_updated, r.sensor_id,
+        )  # fmt: skip
+    except (struct.error, OverflowError, TypeError, IndexError) as exc:
+        raise EncodeError(f"cannot encode HIL_SENSOR from {r!r}: {exc}") from None
+
+
+def pack_actuator(r: ActuatorFrame) -> bytes:
+    """Untruncated HIL_ACTUATOR_CONTROLS payload (81 B); fewer than 16 controls are
+    followed by unused (zero) channels, more than 16 is an error."""
+    c = r.controls
+    n = len(c)
+    try:
+        if n == N_CONTROLS:
+            return _ACTUATOR.pack(r.t_us, r.flags, *c, r.mode)
+        if n > N_CONTROLS:
+            raise EncodeError(f"HIL_ACTUATOR_CONTROLS has {N_CONTROLS} channels, got {n}")
+        return _ACTUATOR.pack(r.t_us, r.flags, *c, *_PAD_CONTROLS[n:], r.mode)
+    except (struct.error, OverflowError, TypeError) as exc:
+        raise EncodeError(f"cannot encode HIL_ACTUATOR_CONTROLS from {r!r}: {exc}") from None
+
+
+def pack_gps(r: GpsFrame) -> bytes:
+    """Untruncated HIL_GPS payload (39 B)."""
+    v = r.vel_N_m_s
+    if r.cog_deg is None:
+        cog = 65535
+    else:
+        cog = _fixed(r.cog_deg % 360.0, 100.0, 0, 36000, "GpsFrame.cog_deg") % 36000
+    if r.yaw_deg is None:
+        yaw = 0  # 0 = not available; north is sent as 36000
+    else:
+        yaw = _fixed(r.yaw_deg % 360.0, 100.0, 0, 36000, "GpsFrame.yaw_deg") or 36000
+    try:
+        return _GPS.pack(
+            r.t_us,
+            _fixed(r.lat_deg, 1e7, -(2**31), 2**31 - 1, "GpsFrame.lat_deg"),
+            _fixed(r.lon_deg, 1e7, -(2**31), 2**31 - 1, "GpsFrame.lon_deg"),
+            _fixed(r.alt_m, 1e3, -(2**31), 2**31 - 1, "GpsFrame.alt_m"),
+            _fixed_or_unknown(r.eph_m, 100.0, 65534, 65535),
+            _fixed_or_unknown(r.epv_m, 100.0, 65534, 65535),
+            _fixed_or_unknown(r.ground_speed_m_s, 100.0, 65534, 65535),
+            _fixed(v[0], 100.0, -32767, 32767, "GpsFrame.vel_N_m_s[0]"),
+            _fixed(v[1], 100.0, -32767, 32767, "GpsFrame.vel_N_m_s[1]"),
+            _fixed(v[2], 100.0, -32767, 32767, "GpsFrame.vel_N_m_s[2]"),
+            cog,
+            r.fix_type,
+            r.satellites_visible,
+            r.gps_id,
+            yaw,
+        )
+    except (struct.error, OverflowError, TypeError) as exc:
+        raise EncodeError(f"cannot encode HIL_GPS from {r!r}: {exc}") from None
+
+
+def pack_truth(r: GroundTruthFrame) -> bytes:
+    """Untruncated HIL_STATE_QUATERNION payload (64 B)."""
+    q = r.q_NB
+    w = r.omega_B_rad_s
+    v = r.vel_N_m_s
+    a = r.accel_B_m_s2
+    to_mg = 1000.0 / STANDARD_GRAVITY_M_S2
+    try:
+        return _TRUTH.pack(
+            r.t_us, q[0], q[1], q[2], q[3], w[0], w[1], w[2],
+            _fixed(r.lat_deg, 1e7, -(2**31), 2**31 - 1, "GroundTruthFrame.lat_deg"),
+            _fixed(r.lon_deg, 1e7, -(2**31), 2**31 - 1, "GroundTruthFrame.lon_deg"),
+            _fixed(r.alt_m, 1e3, -(2**31), 2**31 - 1, "GroundTruthFrame.alt_m"),
+            _fixed(v[0], 100.0, -32768, 32767, "GroundTruthFrame.vel_N_m_s[0]"),
+            _fixed(v[1], 100.0, -32768, 32767, "GroundTruthFrame.vel_N_m_s[1]"),
+            _fixed(v[2], 100.0, -32768, 32767, "GroundTruthFrame.vel_N_m_s[2]"),
+            _fixed(r.ind_airspeed_m_s, 100.0, 0, 65535, "GroundTruthFrame.ind_airspeed_m_s"),
+            _fixed(r.true_airspeed_m_s, 100.0, 0, 65535, "GroundTruthFrame.true_airspeed_m_s"),
+            _fixed(a[0], to_mg, -32768, 32767, "GroundTruthFrame.accel_B_m_s2[0]"),
+            _fixed(a[1], to_mg, -32768, 32767, "GroundTruthFrame.accel_B_m_s2[1]"),
+            _fixed(a[2], to_mg, -32768, 32767, "GroundTruthFrame.accel_B_m_s2[2]"),
+        )  # fmt: skip
+    except (struct.error, OverflowError, TypeError, IndexError) as exc:
+        raise EncodeError(f"cannot encode HIL_STATE_QUATERNION from {r!r}: {exc}") from None
+
+
+def unpack_sensor(p: bytes) -> SensorFrame:
+    """SensorFrame of a full-length (zero-extended) HIL_SENSOR payload."""
+    t = _SENSOR.unpack_from(p)
+    return SensorFrame(
+        t[0], (t[1], t[2], t[3]), (t[4], t[5], t[6]), (t[7], t[8], t[9]),
+        t[10], t[11], t[12], t[13], t[14], t[15],
+    )  # fmt: skip
+
+
+def unpack_actuator(p: bytes) -> ActuatorFrame:
+    """ActuatorFrame (16 controls) of a full-length HIL_ACTUATOR_CONTROLS payload."""
+    t = _ACTUATOR.unpack_from(p)
+    return ActuatorFrame(t[0], t[2:18], t[18], t[1])
+
+
+def unpack_gps(p: bytes) -> GpsFrame:
+    """GpsFrame of a full-length HIL_GPS payload (65535 = unknown becomes NaN / None)."""
+    t, lat, lon, alt, eph, epv, vel, vn, ve, vd, cog, fix, sats, gid, yaw = _GPS.unpack_from(p)
+    nan = math.nan
+    return GpsFrame(
+        t_us=t,
+        lat_deg=lat * 1e-7,
+        lon_deg=lon * 1e-7,
+        alt_m=alt * 1e-3,
+        vel_N_m_s=(vn * 0.01, ve * 0.01, vd * 0.01),
+        ground_speed_m_s=nan if vel == 65535 else vel * 0.01,
+        cog_deg=None if cog == 65535 else cog * 0.01,
+        eph_m=nan if eph == 65535 else eph * 0.01,
+        epv_m=nan if epv == 65535 else epv * 0.01,
+        fix_type=fix,
+        satellites_visible=sats,
+        gps_id=gid,
+        yaw_deg=None if yaw == 0 else (yaw % 36000) * 0.01,
+    )
+
+
+def unpack_truth(p: bytes) -> GroundTruthFrame:
+    """GroundTruthFrame of a full-length HIL_STATE_QUATERNION payload."""
+    t = _TRUTH.unpack_from(p)
+    g = STANDARD_GRAVITY_M_S2 * 1e-3
+    return GroundTruthFrame(
+        t_us=t[0],
+        q_NB=(t[1], t[2], t[3], t[4]),
+        omega_B_rad_s=(t[5], t[6], t[7]),
+        lat_deg=t[8] * 1e-7,
+        lon_deg=t[9] * 1e-7,
+        alt_m=t[10] * 1e-3,
+        vel_N_m_s=(t[11] * 0.01, t[12] * 0.01, t[13] * 0.01),
+        ind_airspeed_m_s=t[14] * 0.01,
+        true_airspeed_m_s=t[15] * 0.01,
+        accel_B_m_s2=(t[16] * g, t[17] * g, t[18] * g),
+    )
+
+
+# --------------------------------------------------------------------------- validity
+
+
+def invalid_reason(record: Any) -> str | None:
+    """Why a decoded HIL record must not reach the plant or the controller, or None.
+
+    HIL_SENSOR: a NaN or infinite value in a field group flagged in ``fields_updated``
+    (unflagged fields carry no sample and are not checked). HIL_ACTUATOR_CONTROLS: a
+    non-finite motor command (channels 0..3; PX4 may leave unused channels NaN).
+    HIL_STATE_QUATERNION: a non-finite attitude or rate. HIL_GPS has only integer fields.
+    """
+    kind = type(record)
+    if kind is SensorFrame:
+        f = record.fields_updated
+        s = 0.0
+        if f & FIELDS_ACCEL:
+            a = record.accel_B_m_s2
+            s += a[0] + a[1] + a[2]
+        if f & FIELDS_GYRO:
+            g = record.gyro_B_rad_s
+            s += g[0] + g[1] + g[2]
+        if f & FIELDS_MAG:
+            m = record.mag_B_gauss
+            s += m[0] + m[1] + m[2]
+        if f & FIELDS_BARO:
+            s += record.abs_pressure_hPa + record.pressure_alt_m + record.temperature_degC
+        if f & FIELDS_DIFF_PRESSURE:
+            s += record.diff_pressure_hPa
+        # float32 values cannot overflow a double sum: s - s is 0 unless a term is NaN/inf
+        return None if s - s == 0.0 else "non-finite value in an updated HIL_SENSOR field"
+    if kind is ActuatorFrame:
+        c = record.controls
+        s = c[0] + c[1] + c[2] + c[3]
+        return None if s - s == 0.0 else "non-finite motor command in HIL_ACTUATOR_CONTROLS"
+    if kind is GroundTruthFrame:
+        q = record.q_NB
+        w = record.omega_B_rad_s
+        s = q[0] + q[1] + q[2] + q[3] + w[0] + w[1] + w[2]
+        return None if s - s == 0.0 else "non-finite attitude or rate in HIL_STATE_QUATERNION"
+    return None
+
+
+# --------------------------------------------------------------------------- frames
+
+
+def frame_msgid(frame: bytes) -> int:
+    """Message id of a MAVLink 2 frame."""
+    return frame[7] | frame[8] << 8 | frame[9] << 16
+
+
+def frame_payload(frame: bytes) -> bytes:
+    """The (possibly truncated) payload of a MAVLink 2 frame."""
+    return frame[HEADER_LEN : HEADER_LEN + frame[1]]
+
+
+def _payload(frame: bytes, size: int) -> bytes:
+    n = frame[1]
+    p = frame[HEADER_LEN : HEADER_LEN + n]
+    return p + _ZEROS[: size - n] if n < size else p
+
+
+def decode_hil(frame: bytes) -> Any:
+    """The record of a HIL frame (already framed and checked), or None for another id.
+    Values are not checked (see ``invalid_reason``)."""
+    msgid = frame[7] | frame[8] << 8 | frame[9] << 16
+    if msgid == MSG_ID_HIL_ACTUATOR_CONTROLS:
+        return unpack_actuator(_payload(frame, _ACTUATOR_LEN))
+    if msgid == MSG_ID_HIL_SENSOR:
+        return unpack_sensor(_payload(frame, _SENSOR_LEN))
+    if msgid == MSG_ID_HIL_STATE_QUATERNION:
+        return unpack_truth(_payload(frame, _TRUTH_LEN))
+    if msgid == MSG_ID_HIL_GPS:
+        return unpack_gps(_payload(frame, _GPS_LEN))
+    return None
+
+
+# Fast decoders of the link's receive path: frame -> record, or INVALID when a used value
+# is NaN/inf (the same rule as ``invalid_reason``, checked on the unpacked tuple first).
+INVALID = object()
+
+
+def _fast_sensor(frame: bytes) -> Any:
+    n = frame[1]
+    if n >= _SENSOR_LEN:
+        t = _SENSOR.unpack_from(frame, HEADER_LEN)
+    else:
+        t = _SENSOR.unpack(frame[HEADER_LEN : HEADER_LEN + n] + _ZEROS[: _SENSOR_LEN - n])
+    s = t[1] + t[2] + t[3] + t[4] + t[5] + t[6] + t[7] + t[8] + t[9] + t[10] + t[11] + t[12]
+    s += t[13]
+    r = SensorFrame(
+        t[0], (t[1], t[2], t[3]), (t[4], t[5], t[6]), (t[7], t[8], t[9]),
+        t[10], t[11], t[12], t[13], t[14], t[15],
+    )  # fmt: skip
+    if s - s != 0.0 and invalid_reason(r) is not None:  # some value is NaN/inf: is it used?
+        return INVALID
+    return r
+
+
+def _fast_actuator(frame: bytes) -> Any:
+    n = frame[1]
+    if n >= _ACTUATOR_LEN:
+        t = _ACTUATOR.unpack_from(frame, HEADER_LEN)
+    else:
+        t = _ACTUATOR.unpack(frame[HEADER_LEN : HEADER_LEN + n] + _ZEROS[: _ACTUATOR_LEN - n])
+    s = t[2] + t[3] + t[4] + t[5]
+    if s - s != 0.0:
+        return INVALID
+    return ActuatorFrame(t[0], t[2:18], t[18], t[1])
+
+
+def _fast_truth(frame: bytes) -> Any:
+    r = unpack_truth(_payload(frame, _TRUTH_LEN))
+    return INVALID if invalid_reason(r) is not None else r
+
+
+def _fast_gps(frame: bytes) -> Any:
+    return unpack_gps(_payload(frame, _GPS_LEN))
+
+
+FAST_DECODERS: dict[int, Callable[[bytes], Any]] = {
+    MSG_ID_HIL_ACTUATOR_CONTROLS: _fast_actuator,
+    MSG_ID_HIL_SENSOR: _fast_sensor,
+    MSG_ID_HIL_STATE_QUATERNION: _fast_truth,
+    MSG_ID_HIL_GPS: _fast_gps,
+}
+
+
+class Encoder:
+    """Frames records and pymavlink messages as MAVLink 2 for one sender (sysid, compid).
+
+    Holds the sequence number (one per sender, wrapping at 256, shared by every message) and
+    the optional signer (``hil_bridge.signing.Signer``), which appends the 13-byte signature
+    block and sets the signed flag.
+
+    system_id, component_id : 0..255 (the plant is 1/200, the vehicle 1/1 on the HIL link).
+    """
+
+    def __init__(self, system_id: int, component_id: int, signer: Any = None):
+        for name, v in (("system_id", system_id), ("component_id", component_id)):
+            if not isinstance(v, int) or not 0 <= v <= 255:
+                raise ValueError(f"{name} must be an integer 0..255, got {v!r}")
+        self.system_id = system_id
+        self.component_id = component_id
+        self.signer = signer
+        self.seq = 0
+        self._by_type: dict[type, Callable[[Any], bytes]] = {
+            SensorFrame: self.sensor,
+            ActuatorFrame: self.actuator,
+            GpsFrame: self.gps,
+            GroundTruthFrame: self.truth,
+        }
+        self._mav = mavlink.MAVLink(None, system_id, component_id)
+
+    def frame(self, msgid: int, extra: bytes, payload: bytes) -> bytes:
+        """One MAVLink 2 frame of ``payload`` (trailing zeros cut) with the next seq."""
+        p = payload.rstrip(b"\0") or b"\0"
+        seq = self.seq
+        self.seq = (seq + 1) & 0xFF
+        signer = self.signer
+        if signer is None:
+            core = (
+                _HDR.pack(
+                    len(p),
+                    0,
+                    0,
+                    seq,
+                    self.system_id,
+                    self.component_id,
+                    msgid & 0xFFFF,
+                    msgid >> 16,
+                )
+                + p
+            )
+            return b"\xfd" + core + _CRC.pack(crc_x25(core + extra))
+        core = _HDR.pack(
+            len(p), IFLAG_SIGNED, 0, seq, self.system_id, self.component_id,
+            msgid & 0xFFFF, msgid >> 16,
+        ) + p  # fmt: skip
+        return signer.sign(b"\xfd" + core + _CRC.pack(crc_x25(core + extra)))
+
+    def sensor(self, r: SensorFrame) -> bytes:
+        return self.frame(MSG_ID_HIL_SENSOR, _X_SENSOR, pack_sensor(r))
+
+    def actuator(self, r: ActuatorFrame) -> bytes:
+        return self.frame(MSG_ID_HIL_ACTUATOR_CONTROLS, _X_ACTUATOR, pack_actuator(r))
+
+    def gps(self, r: GpsFrame) -> bytes:
+        return self.frame(MSG_ID_HIL_GPS, _X_GPS, pack_gps(r))
+
+    def truth(self, r: GroundTruthFrame) -> bytes:
+        return self.frame(MSG_ID_HIL_STATE_QUATERNION, _X_TRUTH, pack_truth(r))
+
+    def message(self, msg: mavlink.MAVLink_message) -> bytes:
+        """Frame a pymavlink message of the common dialect (payload packed by pymavlink)."""
+        msgid = msg.id
+        extra = CRC_EXTRA.get(msgid)
+        if extra is None:
+            raise EncodeError(f"message id {msgid} ({msg.get_type()}) is not in the common dialect")
+        packed = msg.pack(self._mav)  # pymavlink's own payload packer; header redone below
+        return self.frame(msgid, extra, packed[HEADER_LEN : HEADER_LEN + packed[1]])
+
+    def encode(self, item: Any) -> bytes:
+        """Frame a HIL record (fast path) or a pymavlink message."""
+        fn = self._by_type.get(type(item))
+        if fn is not None:
+            return fn(item)
+        if isinstance(item, mavlink.MAVLink_message):
+            return self.message(item)
+        raise TypeError(
+            f"cannot send {type(item).__name__}: expected SensorFrame, ActuatorFrame, GpsFrame, "
+            "GroundTruthFrame or a pymavlink MAVLink_message"
+        )
+
+
+def pack_all(encoder: Encoder, items: Sequence[Any]) -> list[bytes]:
+    """Frames of several items, in order."""
+    return [encoder.encode(i) for i in items]

@@ -1,0 +1,155 @@
+"""MAVLink 2 stream parser that resynchronises on garbage and never loses a valid frame to it.
+
+``FrameParser.feed(data)`` returns the complete, CRC-checked frames in ``data`` (plus what
+was buffered before) as ``bytes``; everything else is counted and skipped, never raised:
+
+* bytes before a 0xFD magic are skipped (``bytes_skipped``);
+* a candidate whose incompat flags hold an unknown bit (``bad_flags``), whose message id is
+  not in the common dialect (``unknown_msgid``; its checksum cannot be checked without the
+  id's ``crc_extra``) or whose checksum fails (``crc_errors``) is rejected, and the search
+  restarts one byte after its magic: a wrong length field or a frame cut short can never
+  swallow the valid frame that follows;
+* a candidate still incomplete while a complete valid frame already follows it in the
+  buffer was cut short (``truncated_frames``) and is skipped; at the end of a datagram (UDP,
+  memory) any incomplete rest is cut short too, so a stream never waits for bytes that will
+  not come.
+
+MAVLink 1 frames (0xFE) are not accepted on the HIL link (PX4 and Gazebo force MAVLink 2);
+their bytes are skipped. Invariant, checked by the fuzz test: every byte fed is either in a
+delivered frame, counted in ``bytes_skipped``, or still buffered (``pending``).
+
+Pure module: no I/O, no clock.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hil_bridge.codec import CRC_EXTRA, IFLAG_SIGNED, MAGIC_V2, SIGNATURE_LEN, crc_x25
+
+_MAX_FRAME = 10 + 255 + 2 + SIGNATURE_LEN
+_crc = crc_x25
+_extras = CRC_EXTRA
+
+
+class FrameParser:
+    """Incremental MAVLink 2 framer.
+
+    counters : object with integer attributes ``crc_errors, truncated_frames, bad_flags,
+        unknown_msgid, bytes_skipped`` (a ``LinkCounters``), incremented in place.
+    """
+
+    __slots__ = ("_buf", "counters")
+
+    def __init__(self, counters: Any):
+        self._buf = bytearray()
+        self.counters = counters
+
+    @property
+    def pending(self) -> int:
+        """Bytes buffered, waiting for the rest of a frame."""
+        return len(self._buf)
+
+    def reset(self) -> None:
+        """Forget buffered bytes (the peer changed); they are counted as skipped."""
+        self.counters.bytes_skipped += len(self._buf)
+        self._buf.clear()
+
+    def feed(self, data: bytes, end_of_message: bool = False) -> list[bytes]:
+        """Frames completed by ``data``; ``end_of_message`` says ``data`` ends a datagram."""
+        buf = self._buf
+        if not buf:
+            # Fast path: exactly one complete, valid frame (one MAVLink frame per datagram).
+            n = len(data)
+            if n >= 12 and data[0] == MAGIC_V2:
+                flags = data[2]
+                ln = data[1]
+                total = ln + 12 + (SIGNATURE_LEN if flags & IFLAG_SIGNED else 0)
+                if total == n and not flags & ~IFLAG_SIGNED:
+                    extra = _extras.get(data[7] | data[8] << 8 | data[9] << 16)
+                    if extra is not None and _crc(data[1 : ln + 10] + extra) == (
+                        data[ln + 10] | data[ln + 11] << 8
+                    ):
+                        return [data if type(data) is bytes else bytes(data)]
+        buf += data
+        return self._scan(end_of_message)
+
+    def _scan(self, end_of_message: bool) -> list[bytes]:
+        buf = self._buf
+        c = self.counters
+        out: list[bytes] = []
+        n = len(buf)
+        i = 0
+        while i < n:
+            j = buf.find(MAGIC_V2, i)
+            if j < 0:
+                c.bytes_skipped += n - i
+                i = n
+                break
+            if j > i:
+                c.bytes_skipped += j - i
+                i = j
+            status, total = self._check(buf, j, n)
+            if status == 0:  # a valid frame
+                out.append(bytes(buf[j : j + total]))
+                i = j + total
+                continue
+            if status == 1:  # incomplete
+                if end_of_message or self._valid_frame_after(buf, j + 1, n):
+                    c.truncated_frames += 1
+                    c.bytes_skipped += 1
+                    i = j + 1
+                    continue
+                break  # wait for more bytes
+            # rejected candidate: counted in _check; resume right after its magic byte
+            c.bytes_skipped += 1
+            i = j + 1
+        if i:
+            del buf[:i]
+        return out
+
+    def _check(self, buf: bytearray, j: int, n: int) -> tuple[int, int]:
+        """(0, total) valid frame at j; (1, 0) incomplete; (2, 0) rejected (counted)."""
+        if n - j < 10:
+            if n - j >= 3 and buf[j + 2] & ~IFLAG_SIGNED:
+                self.counters.bad_flags += 1
+                return 2, 0
+            return 1, 0
+        flags = buf[j + 2]
+        if flags & ~IFLAG_SIGNED:
+            self.counters.bad_flags += 1
+            return 2, 0
+        extra = _extras.get(buf[j + 7] | buf[j + 8] << 8 | buf[j + 9] << 16)
+        if extra is None:
+            self.counters.unknown_msgid += 1
+            return 2, 0
+        ln = buf[j + 1]
+        total = ln + 12 + (SIGNATURE_LEN if flags & IFLAG_SIGNED else 0)
+        if n - j < total:
+            return 1, 0
+        if _crc(bytes(buf[j + 1 : j + ln + 10]) + extra) != (
+            buf[j + ln + 10] | buf[j + ln + 11] << 8
+        ):
+            self.counters.crc_errors += 1
+            return 2, 0
+        return 0, total
+
+    @staticmethod
+    def _valid_frame_after(buf: bytearray, start: int, n: int) -> bool:
+        """Is there a complete frame with a good checksum at or after ``start``?"""
+        j = buf.find(MAGIC_V2, start)
+        while 0 <= j <= n - 12:
+            flags = buf[j + 2]
+            if not flags & ~IFLAG_SIGNED:
+                extra = _extras.get(buf[j + 7] | buf[j + 8] << 8 | buf[j + 9] << 16)
+                ln = buf[j + 1]
+                total = ln + 12 + (SIGNATURE_LEN if flags & IFLAG_SIGNED else 0)
+                if (
+                    extra is not None
+                    and n - j >= total
+                    and _crc(bytes(buf[j + 1 : j + ln + 10]) + extra)
+                    == (buf[j + ln + 10] | buf[j + ln + 11] << 8)
+                ):
+                    return True
+            j = buf.find(MAGIC_V2, j + 1)
+        return False

@@ -1,0 +1,414 @@
+"""Both ends of the PX4 lockstep protocol (DESIGN §2, architecture §3-4).
+
+Simulator side (``SimulatorEnd``, the plant, clock master):
+
+* ``boot(frames_fn)`` until the first actuator frame. ``strict``: tick 0's frames are sent
+  and re-sent unchanged (same ``time_usec``) every ``resend_interval_s`` (20 ms) of wall
+  clock until the reply to tick 0, so no flight time passes before the controller answers.
+  ``px4``: frames of ticks 0, 1, 2, ... (vehicle held still, time advancing) paced on the
+  wall clock at ``rate_hz`` until the first reply of any ``time_usec`` (an autopilot needs a
+  running clock to boot).
+* then one tick per reply: ``send_tick(sensor, extras)``, ``wait_reply()``.
+* A reply answers the current tick when its ``time_usec`` equals the tick's (``strict``) or
+  is at least the tick's (``px4``: PX4 stamps its own clock, which the sensor frames set, so
+  an on-time answer carries the tick's time or later). Any other reply is counted
+  (``stale_replies``) and never advances the clock; a second answer to the same tick is
+  counted (``duplicate_replies``).
+* A missing reply: ``strict`` raises ``LockstepTimeout`` after ``reply_timeout_s`` naming
+  the tick and the link counters; ``px4`` waits ``hold_timeout_s`` (10 ms, as Gazebo) then
+  holds the last command (``missing_replies``), so a slow autopilot cannot deadlock it.
+
+Vehicle side (``ControllerEnd``): ``poll`` returns each distinct sensor ``time_usec`` once,
+in order; a repeated one is counted (``duplicate_sensor``), an older one too
+(``stale_sensor``), neither is returned. ``answer`` sends exactly one actuator frame per
+sensor frame returned (a second answer, or one for another time, is a programming error and
+raises). Until sensor data flows it sends a HEARTBEAT every 0.5 s, as PX4 does, so a UDP
+server learns its address. A reset (``fields_updated`` bit 31) or a new peer starts the
+sequence again.
+
+Round-trip latency (sensor send -> receipt of its answer) goes to ``link.counters.latency``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from hil_bridge.records import (
+    FIELDS_RESET,
+    ActuatorFrame,
+    GpsFrame,
+    GroundTruthFrame,
+    SensorFrame,
+)
+
+POLICIES = ("strict", "px4")
+_OTHER_MAX = 10000
+_MAX_DRAIN = 10000  # reads without waiting in one poll with timeout 0
+_perf_ns = time.perf_counter_ns
+
+
+class LockstepTimeout(RuntimeError):
+    """No answer in time. ``tick`` (index), ``t_us`` and ``counters`` (snapshot) say where."""
+
+    def __init__(self, message: str, *, tick: int, t_us: int | None, counters: Any):
+        super().__init__(message)
+        self.tick = tick
+        self.t_us = t_us
+        self.counters = counters
+
+
+FramesFn = Callable[[int], tuple[SensorFrame, Sequence[Any]]]
+
+
+class SimulatorEnd:
+    """The plant's end of the HIL link.
+
+    link : a ``MavLink`` (sysid 1, compid 200 by convention).
+    policy : "strict" (our controller; a missing reply is an error) or "px4" (hold).
+    reply_timeout_s : strict wait for a reply before ``LockstepTimeout`` [s].
+    hold_timeout_s : px4 wait before holding the last command [s] (Gazebo: 10 ms).
+    """
+
+    def __init__(
+        self,
+        link: Any,
+        policy: str = "strict",
+        reply_timeout_s: float = 2.0,
+        hold_timeout_s: float = 0.01,
+    ):
+        if policy not in POLICIES:
+            raise ValueError(f"lockstep policy must be one of {POLICIES}, got {policy!r}")
+        if not reply_timeout_s > 0:
+            raise ValueError(f"reply_timeout_s must be > 0, got {reply_timeout_s}")
+        if not hold_timeout_s > 0:
+            raise ValueError(f"hold_timeout_s must be > 0, got {hold_timeout_s}")
+        self.link = link
+        self.policy = policy
+        self.reply_timeout_s = reply_timeout_s
+        self.hold_timeout_s = hold_timeout_s
+        self._lenient = policy == "px4"
+        self.other_messages: deque[Any] = deque(maxlen=_OTHER_MAX)
+        self.tick = -1  # index of the current tick (distinct time_usec sent)
+        self.t_us: int | None = None
+        self.last_command: ActuatorFrame | None = None
+        self.booted = False
+        self.boot_frames_sent = 0
+        self._answered = True
+        self._sent_ns = 0
+        self._backlog: deque[Any] = deque()
+        self._c = link.counters
+
+    # ------------------------------------------------------------------ sending
+
+    def send_tick(self, sensor: SensorFrame, extras: Sequence[Any] = ()) -> bool:
+        """Send one tick's frames (``extras`` such as GPS and truth first, then the sensor
+        frame, in one transport write). ``sensor.t_us`` must increase, except a repeat of the
+        current tick (strict boot) or a reset frame (``fields_updated`` bit 31)."""
+        t = sensor.t_us
+        cur = self.t_us
+        if t != cur:
+            if cur is not None and t < cur and not sensor.fields_updated & FIELDS_RESET:
+                raise ValueError(
+                    f"sensor time_usec must increase: {t} after {cur} (set bit 31 to reset)"
+                )
+            self.tick += 1
+            self.t_us = t
+            self._answered = False
+            self._c.ticks_sent += 1
+        ok = self.link.send_many((*extras, sensor)) if extras else self.link.send(sensor)
+        self._sent_ns = _perf_ns()
+        return ok
+
+    # ------------------------------------------------------------------ receiving
+
+    def _take(self, timeout_s: float) -> list[Any]:
+        if self._backlog:
+            items = list(self._backlog)
+            self._backlog.clear()
+            return items
+        return self.link.recv(timeout_s)
+
+    def _answers(self, a: ActuatorFrame) -> bool:
+        t = self.t_us
+        return t is not None and (a.t_us >= t if self._lenient else a.t_us == t)
+
+    def _sort(self, items: list[Any], boot: bool) -> ActuatorFrame | None:
+        """Route received items; return the first reply that answers (rest kept for later)."""
+        c = self._c
+        for k, item in enumerate(items):
+            kind = type(item)
+            if kind is ActuatorFrame:
+                if boot or (not self._answered and self._answers(item)):
+                    now = _perf_ns()
+                    c.latency.record_ns(now - self._sent_ns)
+                    c.replies += 1
+                    self._answered = True
+                    self.last_command = item
+                    if k + 1 < len(items):
+                        self._backlog.extend(items[k + 1 :])
+                    return item
+                if self._answered and self.t_us is not None and item.t_us == self.t_us:
+                    c.duplicate_replies += 1
+                else:
+                    c.stale_replies += 1
+            elif kind is SensorFrame or kind is GpsFrame or kind is GroundTruthFrame:
+                c.unexpected_msgid += 1
+            else:
+                self.other_messages.append(item)
+        return None
+
+    def poll_reply(self, timeout_s: float) -> ActuatorFrame | None:
+        """The reply that answers the current tick, waiting at most ``timeout_s``; None if it
+        has not come (or was already returned). Everything already received is looked at,
+        even with ``timeout_s`` 0."""
+        link = self.link
+        end = _perf_ns() + int(timeout_s * 1e9) if timeout_s > 0 else 0
+        wait = timeout_s
+        spins = 0
+        backlog = self._backlog
+        while True:
+            items = self._take(wait) if backlog else link.recv(wait)
+            if items:
+                r = self._sort(items, False)
+                if r is not None:
+                    return r
+            if items or link.had_data:  # something came: look again at once
+                spins += 1
+                if (end and _perf_ns() >= end) or (not end and spins > _MAX_DRAIN):
+                    return None
+                wait = 0.0
+                continue
+            if not end:
+                return None
+            left = (end - _perf_ns()) / 1e9
+            if left <= 0:
+                return None
+            wait = left
+
+    def wait_reply(self) -> ActuatorFrame:
+        """The reply to the current tick, per policy (see the module docstring)."""
+        r = self.poll_reply(self.hold_timeout_s if self._lenient else self.reply_timeout_s)
+        if r is not None:
+            return r
+        if self._lenient and self.last_command is not None:
+            self._c.missing_replies += 1
+            return self.last_command
+        self._c.missing_replies += 1
+        waited = self.hold_timeout_s if self._lenient else self.reply_timeout_s
+        snap = self.link.counters.snapshot()
+        raise LockstepTimeout(
+            f"lockstep ({self.policy}): no HIL_ACTUATOR_CONTROLS answering tick {self.tick} "
+            f"(time_usec {self.t_us}) within {waited} s"
+            + (" and no earlier command to hold" if self._lenient else "")
+            + "\n"
+            + snap.format(self.link.transport.url),
+            tick=self.tick,
+            t_us=self.t_us,
+            counters=snap,
+        )
+
+    # ------------------------------------------------------------------ boot
+
+    def boot(
+        self,
+        frames_fn: FramesFn,
+        *,
+        rate_hz: float = 1000.0,
+        timeout_s: float = 30.0,
+        resend_interval_s: float = 0.02,
+    ) -> ActuatorFrame:
+        """Send held-still frames on the wall clock until the first actuator frame; return it.
+
+        frames_fn(k) -> (sensor, extras) : tick k's frames with the vehicle held still.
+            strict calls it once (k = 0) and re-sends those frames every
+            ``resend_interval_s``; px4 calls it for k = 0, 1, 2, ... at ``rate_hz``.
+        timeout_s : give up (``LockstepTimeout``) after this much wall time.
+        """
+        if not rate_hz > 0:
+            raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+        if not resend_interval_s > 0:
+            raise ValueError(f"resend_interval_s must be > 0, got {resend_interval_s}")
+        give_up = _perf_ns() + int(timeout_s * 1e9)
+        period_ns = int(1e9 / rate_hz) if self._lenient else int(resend_interval_s * 1e9)
+        any_reply = self._lenient  # px4: the first reply of any time ends the boot
+        k = 0
+        frames = frames_fn(0)
+        next_send = _perf_ns()
+        while True:
+            sensor, extras = frames
+            self.send_tick(sensor, extras)
+            self.boot_frames_sent += 1
+            next_send += period_ns
+            now = _perf_ns()
+            if next_send < now - 100 * period_ns:  # far behind the wall clock: re-anchor
+                next_send = now + period_ns
+            while True:
+                left = next_send - _perf_ns()
+                if left <= 0:
+                    break
+                items = self._take(left / 1e9)
+                if items:
+                    r = self._sort(items, any_reply)
+                    if r is not None:
+                        self.booted = True
+                        return r
+            if _perf_ns() >= give_up:
+                self._c.missing_replies += 1
+                snap = self.link.counters.snapshot()
+                raise LockstepTimeout(
+                    f"lockstep boot ({self.policy}): no HIL_ACTUATOR_CONTROLS within "
+                    f"{timeout_s} s ({self.boot_frames_sent} boot frames sent, tick {self.tick}, "
+                    f"time_usec {self.t_us})\n" + snap.format(self.link.transport.url),
+                    tick=self.tick,
+                    t_us=self.t_us,
+                    counters=snap,
+                )
+            if self._lenient:
+                k += 1
+                frames = frames_fn(k)
+
+    @property
+    def peer_lost(self) -> bool:
+        return self.link.peer_lost
+
+
+class ControllerEnd:
+    """The vehicle's end of the HIL link (see the module docstring).
+
+    link : a ``MavLink`` (sysid 1, compid 1 by convention).
+    heartbeat : message sent every ``heartbeat_interval_s`` until the first sensor frame
+        (default: a HEARTBEAT of a quadrotor, generic autopilot); None sends nothing.
+    """
+
+    def __init__(
+        self,
+        link: Any,
+        heartbeat: Any = "default",
+        heartbeat_interval_s: float = 0.5,
+    ):
+        self.link = link
+        if heartbeat == "default":
+            heartbeat = mavlink.MAVLink_heartbeat_message(
+                mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_GENERIC, 0, 0,
+                mavlink.MAV_STATE_BOOT, 3,
+            )  # fmt: skip
+        self._hello = heartbeat
+        self._hello_ns = int(heartbeat_interval_s * 1e9)
+        self._next_hello_ns = 0
+        self.latest_truth: GroundTruthFrame | None = None
+        self.latest_gps: GpsFrame | None = None
+        self.other_sensors: dict[int, SensorFrame] = {}  # id != 0: not lockstep frames
+        self.other_messages: deque[Any] = deque(maxlen=_OTHER_MAX)
+        self.last_t_us: int | None = None
+        self.current: SensorFrame | None = None  # returned by poll, not yet answered
+        self._pending: deque[SensorFrame] = deque()
+        self._gen = link.generation
+        self.sensor_flowing = False
+        self._c = link.counters
+
+    def _hello_due(self) -> None:
+        now = _perf_ns()
+        if now >= self._next_hello_ns:
+            self._next_hello_ns = now + self._hello_ns
+            self.link.send(self._hello)
+
+    def _sort(self, items: list[Any]) -> None:
+        c = self._c
+        for item in items:
+            kind = type(item)
+            if kind is SensorFrame:
+                if item.sensor_id != 0:
+                    self.other_sensors[item.sensor_id] = item
+                    continue
+                t = item.t_us
+                last = self.last_t_us
+                if item.fields_updated & FIELDS_RESET:
+                    last = None
+                    self._pending.clear()
+                if last is not None and t <= last:
+                    if t == last:
+                        c.duplicate_sensor += 1
+                    else:
+                        c.stale_sensor += 1
+                    continue
+                self.last_t_us = t
+                self._pending.append(item)
+            elif kind is GroundTruthFrame:
+                self.latest_truth = item
+            elif kind is GpsFrame:
+                self.latest_gps = item
+            elif kind is ActuatorFrame:
+                c.unexpected_msgid += 1
+            else:
+                self.other_messages.append(item)
+
+    def poll(self, timeout_s: float) -> SensorFrame | None:
+        """The next new sensor frame (each distinct ``time_usec`` once), waiting at most
+        ``timeout_s``; the previous one must have been answered."""
+        if self.current is not None:
+            raise RuntimeError(
+                f"ControllerEnd.poll: the sensor frame at time_usec {self.current.t_us} has "
+                "not been answered (answer every sensor frame exactly once)"
+            )
+        pending = self._pending
+        if not pending:
+            link = self.link
+            end = _perf_ns() + int(timeout_s * 1e9) if timeout_s > 0 else 0
+            wait = timeout_s
+            spins = 0
+            while True:
+                hello = self._hello is not None and not self.sensor_flowing
+                if hello:
+                    self._hello_due()
+                    if end:
+                        wait = min(wait, max(1e-6, (self._next_hello_ns - _perf_ns()) / 1e9))
+                items = link.recv(wait)
+                if link.generation != self._gen:
+                    self._new_peer()
+                if items:
+                    self._sort(items)
+                    if pending:
+                        break
+                if items or link.had_data:
+                    spins += 1
+                    if (end and _perf_ns() >= end) or (not end and spins > _MAX_DRAIN):
+                        return None
+                    wait = 0.0
+                    continue
+                if not end:
+                    return None
+                left = (end - _perf_ns()) / 1e9
+                if left <= 0:
+                    return None
+                wait = left
+        s = pending.popleft()
+        self.current = s
+        self.sensor_flowing = True
+        return s
+
+    def _new_peer(self) -> None:
+        self._gen = self.link.generation
+        self.last_t_us = None
+        self._pending.clear()
+        self.current = None
+        self.sensor_flowing = False
+        self._next_hello_ns = 0
+
+    def answer(self, act: ActuatorFrame) -> bool:
+        """Send the answer to the sensor frame ``poll`` returned (same ``t_us``)."""
+        cur = self.current
+        if cur is None:
+            raise RuntimeError("ControllerEnd.answer: no sensor frame to answer (poll first)")
+        if act.t_us != cur.t_us:
+            raise ValueError(
+                f"ControllerEnd.answer: actuator time_usec {act.t_us} does not answer the "
+                f"sensor frame at {cur.t_us}"
+            )
+        self.current = None
+        self._c.sensors_answered += 1
+        return self.link.send(act)
