@@ -4,7 +4,13 @@ The vehicle process calls ``service(now_s)`` once per iteration of its 1 kHz loo
 ticks, in the loop's thread. Each call reads every pending frame of every ground link,
 handles it against the flight core (``controller.vehicle_api.VehicleControl``) and sends
 what is due. It never blocks; when nothing is pending and nothing is due it costs one
-``poll`` system call and a comparison (figures in ``controller.bench``).
+non-blocking read per link (one ``poll`` call for all of them when the transports expose
+``fileno()``) and a comparison: figures in ``controller.ground_link_bench``.
+
+Links are ``hil_bridge`` links (``MavLink(open_transport(url))``, architecture §4): any URL
+the bridge accepts, ``udpout:127.0.0.1:14540`` towards MAVSDK (which listens there and
+answers to our source port), ``udpin:`` to listen. A link serves one ground program: the
+bridge locks it onto the first system id it hears.
 
 Identity: system 1, component 1 (the autopilot), MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4,
 flight modes in PX4's custom-mode layout, parameters byte-wise (notes/mavsdk.md).
@@ -39,8 +45,9 @@ from controller.ground_link_commands import CommandHandler
 from controller.ground_link_mission import MissionProtocol
 from controller.ground_link_offboard import Offboard, decode_setpoint
 from controller.ground_link_params import ParamProtocol
-from controller.ground_link_transport import MavutilLink
 from controller.vehicle_api import MODE_HOLD, MODE_OFFBOARD, VehicleControl, VehicleTelemetry
+from hil_bridge import MavLink, open_transport
+from hil_bridge.codec import CRC_EXTRA, HEADER_LEN
 
 log = logging.getLogger(__name__)
 
@@ -100,6 +107,45 @@ _LINK_FIELDS = (
 _OWN_FIELDS = tuple(
     f.name for f in fields(GroundLinkCounters) if f.name not in _LINK_FIELDS + ("ground_peers",)
 )
+
+
+# Messages with a field named ``id`` (STATUSTEXT's chunk id, HIGHRES_IMU's sensor id): the
+# field hides the message id that ``hil_bridge`` codec's ``Encoder.message`` reads as
+# ``msg.id``, so it would frame them as message 0. They are framed here with the message
+# id from ``get_msgId()`` through the link's own encoder (its seq and signing), until fixed.
+_ID_FIELD_MSGS = frozenset(
+    cls.id for cls in vars(mav).values()
+    if isinstance(cls, type) and issubclass(cls, mav.MAVLink_message)
+    and "id" in getattr(cls, "fieldnames", ())
+)
+_PACKER = mav.MAVLink(None, 1, 1)  # pymavlink's payload packer (its header is discarded)
+
+
+def _send(link: MavLink, msg) -> None:
+    msgid = msg.get_msgId()
+    if msgid not in _ID_FIELD_MSGS:
+        link.send(msg)
+        return
+    packed = msg.pack(_PACKER)
+    payload = packed[HEADER_LEN : HEADER_LEN + packed[1]]
+    link.send_frame(link.encoder.frame(msgid, CRC_EXTRA[msgid], payload))
+
+
+MAX_READS_PER_SERVICE = 64  # datagrams read per link and call: a flood cannot stall the loop
+
+
+def _link_counts(link: MavLink) -> dict[str, int]:
+    """The ground-link view of a ``hil_bridge`` link's counters."""
+    c = link.counters
+    return {
+        "frames_in": c.frames_in,
+        "frames_out": c.frames_out,
+        "bytes_out": c.bytes_out,
+        "bad_frames": c.crc_errors + c.truncated_frames + c.bad_flags + c.unknown_msgid
+        + c.decode_errors,
+        "signature_rejects": c.unsigned_rejects + c.bad_signature_rejects + c.replay_rejects,
+        "send_errors": c.send_failures,
+    }
 
 
 class _Counters:
@@ -200,8 +246,9 @@ class GroundLink:
     max_mission_items : largest mission accepted (larger: MISSION_ACK NO_SPACE).
     params_per_service : PARAM_VALUEs sent per ``service()`` call while a list is streamed.
     home : the start point for HOME_POSITION (default: PX4 SITL's home, the plant's origin).
-    signing_key : 32-byte MAVLink 2 secret key: sign everything sent, drop (and count)
-        unsigned or badly signed frames (MAVSDK cannot sign; QGC and MAVProxy can).
+    signing_key : MAVLink 2 secret key (32 bytes, 64 hex digits or a key file, as
+        ``hil_bridge.load_key``): sign everything sent, drop (and count) unsigned or badly
+        signed frames (MAVSDK cannot sign; QGC and MAVProxy can).
     """
 
     def __init__(
@@ -251,7 +298,7 @@ class GroundLink:
         if max_mission_items > 65535:
             raise ValueError(f"GroundLink max_mission_items: {max_mission_items} > 65535")
 
-        self._links: list[MavutilLink] = []
+        self._links: list[MavLink] = []
         self._closed = False
         self.vehicle = vehicle
         self.system_id = system_id
@@ -273,17 +320,22 @@ class GroundLink:
         )
         try:
             for url in urls:
-                self._links.append(MavutilLink(
-                    url, system_id=system_id, component_id=component_id, signing_key=signing_key
+                self._links.append(MavLink(
+                    open_transport(url), system_id=system_id, component_id=component_id,
+                    signing=signing_key,
                 ))
         except Exception:
             self.close()
             raise
-        self._poll = select.poll()
+        # One poll() call tells which links have data, when every transport has a file
+        # descriptor; otherwise each link is read (a failed non-blocking read per link).
+        filenos = [getattr(link.transport, "fileno", None) for link in self._links]
+        self._poll = select.poll() if all(filenos) else None
         self._fd_link: dict[int, int] = {}
-        for i, link in enumerate(self._links):
-            self._fd_link[link.fileno()] = i
-            self._poll.register(link.fileno(), select.POLLIN)
+        if self._poll is not None:
+            for i, fileno in enumerate(filenos):
+                self._fd_link[fileno()] = i
+                self._poll.register(fileno(), select.POLLIN)
 
         self._state_due = -_INF
         self._next_due = -_INF
@@ -327,15 +379,25 @@ class GroundLink:
     def service(self, now_s: float) -> None:
         """Read and handle everything pending, send what is due at wall time ``now_s`` [s]."""
         self._now_s = now_s
-        ready = self._poll.poll(0)
-        if ready:
-            links = self._links
-            for fd, _event in ready:
-                i = self._fd_link[fd]
-                for msg in links[i].recv(0):
-                    self._handle(i, msg, now_s)
+        links = self._links
+        if self._poll is None:
+            for i in range(len(links)):
+                self._read(i, now_s)
+        else:
+            for fd, _event in self._poll.poll(0):
+                self._read(self._fd_link[fd], now_s)
         if now_s >= self._next_due:
             self._run_due(now_s)
+
+    def _read(self, i: int, now_s: float) -> None:
+        """Every datagram / chunk pending on link ``i`` (one transport read per recv)."""
+        link = self._links[i]
+        for _ in range(MAX_READS_PER_SERVICE):
+            msgs = link.recv(0.0)
+            if not link.had_data:
+                return
+            for msg in msgs:
+                self._handle(i, msg, now_s)
 
     def _handle(self, link: int, msg, now_s: float) -> None:
         get_type = getattr(msg, "get_type", None)
@@ -345,7 +407,7 @@ class GroundLink:
         kind = get_type()
         key = (link, msg.get_srcSystem(), msg.get_srcComponent())
         if key not in self._peers:
-            log.info("ground link %s: peer %d/%d", self._links[link].url, key[1], key[2])
+            log.info("ground link %s: peer %d/%d", self._links[link].transport.url, *key[1:])
         self._peers[key] = now_s
         handler = self._dispatch.get(kind)
         if handler is None:
@@ -454,7 +516,7 @@ class GroundLink:
             load = round(1000.0 * (cpu - self._cpu_prev[0]) / (now_s - self._cpu_prev[1]))
         self._cpu_prev = (cpu, now_s)
         good = sum(link.counters.frames_in for link in self._links)
-        bad = sum(link.counters.bad_frames for link in self._links)
+        bad = sum(_link_counts(link)["bad_frames"] for link in self._links)
         drop = round(10000.0 * bad / (good + bad)) if good + bad else 0
         return tm.sys_status(tel, load, drop, bad)
 
@@ -502,11 +564,11 @@ class GroundLink:
         self._mission_dirty = True
 
     def send_to(self, link: int, msg) -> None:
-        self._links[link].send(msg)
+        _send(self._links[link], msg)
 
     def broadcast(self, msg) -> None:
         for link in self._links:
-            link.send(msg)
+            _send(link, msg)
 
     def warn(self, text: str) -> None:
         """STATUSTEXT (WARNING) of an internal message, cut to the longest text allowed."""
@@ -550,8 +612,9 @@ class GroundLink:
     @property
     def counters(self) -> GroundLinkCounters:
         values = {name: getattr(self.c, name) for name in _OWN_FIELDS}
-        for name in _LINK_FIELDS:
-            values[name] = sum(getattr(link.counters, name) for link in self._links)
+        for link in self._links:
+            for name, n in _link_counts(link).items():
+                values[name] = values.get(name, 0) + n
         values["ground_peers"] = sum(
             1 for t in self._peers.values() if self._now_s - t <= PEER_TIMEOUT_S
         )
@@ -559,7 +622,7 @@ class GroundLink:
 
     @property
     def urls(self) -> list[str]:
-        return [link.url for link in self._links]
+        return [link.transport.url for link in self._links]
 
     def close(self) -> None:
         """Close every link (idempotent)."""

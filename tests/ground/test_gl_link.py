@@ -54,7 +54,7 @@ def test_the_ground_peer_is_counted_while_it_speaks(rig):
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"urls": ["tcp:127.0.0.1:5760"]}, "udpout:HOST:PORT"),
+        ({"urls": ["http:127.0.0.1:5760"]}, "unknown scheme 'http'"),
         ({"urls": ["udpout:127.0.0.1:99999"]}, "port 99999"),
         ({"urls": "udpout:127.0.0.1:14540"}, "non-empty list"),
         ({"heartbeat_hz": 0.5}, "heartbeat_hz"),
