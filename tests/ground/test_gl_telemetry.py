@@ -304,3 +304,13 @@ def test_streams_are_staggered_so_no_call_sends_a_burst(rig):
         per_call.append(len(rig.gcs.poll()))
     # THEN no call sends more than 2 messages (on this link), before or after the stall
     assert max(per_call) <= 2, sorted(per_call)[-5:]
+
+
+def test_messages_with_an_id_field_arrive_as_themselves(rig):
+    # GIVEN traffic of STATUSTEXT and HIGHRES_IMU (both have a field named "id")
+    rig.gl.status_text(mav.MAV_SEVERITY_INFO, "x" * 120)  # chunked: id != 0
+    out = rig.run(0.5)
+    # THEN they arrive under their own message ids and every HEARTBEAT is the vehicle's own
+    assert rig.gcs.of_type("HIGHRES_IMU", out) and len(rig.gcs.of_type("STATUSTEXT")) == 3
+    assert {(h.type, h.autopilot) for h in rig.gcs.of_type("HEARTBEAT")} == {
+        (mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4)}
