@@ -160,6 +160,8 @@ class MavLink:
             self._new_peer()
         if data is None:
             self.had_data = False
+            if self._tlog is not None:
+                self._tlog.flush_if_due()
             return []
         self.had_data = True
         c = self.counters

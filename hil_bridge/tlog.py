@@ -57,6 +57,12 @@ class TlogWriter:
         ):
             self.flush()
 
+    def flush_if_due(self) -> None:
+        """Flush when the oldest buffered frame has waited ``flush_interval_s`` (call it when
+        the link is idle, so a quiet link does not keep its last frames in memory)."""
+        if self._parts and time.monotonic_ns() - self._last_flush_ns >= self._interval_ns:
+            self.flush()
+
     def flush(self) -> None:
         if self._fd < 0:
             return
