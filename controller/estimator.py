@@ -23,7 +23,8 @@ and integrates any accelerometer bias into the gyro bias. Two sources, per tick:
 
 Heading: the magnetometer, yaw only (c += −k_mag e_ψ R̂ᵀ e3, e_ψ the heading of R̂ m_B minus
 the declination), so magnetic errors never tilt the estimate; the first sample aligns the
-heading directly.
+heading directly, then for FAST_HEADING_S the gain is 10 times higher (one sample carries
+~1° of noise), without feeding the gyro bias.
 
 Height (positive up, above the ground at ``ground_alt_m`` AMSL) and vertical speed: a
 third-order complementary filter, accelerometer (rotated to NED, gravity removed) integrated
@@ -45,7 +46,9 @@ FIELDS_MAG = 0b111000000
 FIELDS_ABS_PRESSURE = 1 << 9
 FIELDS_RESET = 1 << 31
 
-GPS_STALE_US = 500_000  # GPS velocity older than this gives no acceleration compensation
+GPS_STALE_US = 500_000  # a GPS fix older than this no longer aids the tilt
+FAST_HEADING_S = 0.5  # after the first heading: magnetometer gain ×(1 + FAST_HEADING_GAIN)
+FAST_HEADING_GAIN = 9.0
 
 # ISA (as PX4): h = T1/a ((p/p1)^(−aR/g) − 1)
 _ISA_P1_HPA = 1013.25
@@ -74,10 +77,10 @@ class EstimatorGains(NamedTuple):
     k_mag: float = 1.0
     bias_max: float = 0.1
     acc_gate: float = 0.15
-    tilt_gate_rad: float = 0.0
+    tilt_gate_rad: float = 0.07
     vel_w_rad_s: float = 1.2
-    mag_decl_rad: float = 0.0
-    height_w_rad_s: float = 2.0
+    mag_decl_rad: float = 0.05236
+    height_w_rad_s: float = 1.0
     ground_alt_m: float = 488.0
 
 
@@ -113,6 +116,7 @@ class ComplementaryFilter:
         self._gyro_prev: tuple[float, float, float] | None = None
         self._mag_err = 0.0  # heading error of the last magnetometer sample [rad]
         self._yaw_from_mag = False
+        self._fast_heading_ticks = 0  # ticks left of the fast initial heading convergence
         self._gps_t_us: int | None = None
         self._gps_pending = None
 
@@ -138,6 +142,7 @@ class ComplementaryFilter:
         if mag is not None and any(mag):
             yaw = self._mag_yaw(roll, pitch, mag)
             self._yaw_from_mag = True
+            self._fast_heading_ticks = round(FAST_HEADING_S / self.dt)
         cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
         cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
         cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
@@ -203,11 +208,21 @@ class ComplementaryFilter:
         # magnetometer: heading only, about the NED z axis
         if mag is not None:
             self._magnetometer(mag)
+        fx = fy = fz = 0.0
         if self._yaw_from_mag and gn.k_mag > 0.0:
             k = -gn.k_mag * self._mag_err
-            cx += k * 2.0 * (qx * qz - qw * qy)
-            cy += k * 2.0 * (qy * qz + qw * qx)
-            cz += k * (1.0 - 2.0 * (qx * qx + qy * qy))
+            mx_ = k * 2.0 * (qx * qz - qw * qy)
+            my_ = k * 2.0 * (qy * qz + qw * qx)
+            mz_ = k * (1.0 - 2.0 * (qx * qx + qy * qy))
+            cx += mx_
+            cy += my_
+            cz += mz_
+            if self._fast_heading_ticks > 0:
+                # the first heading came from one noisy sample: converge faster for
+                # FAST_HEADING_S, without feeding the gyro bias with it
+                self._fast_heading_ticks -= 1
+                fx, fy, fz = FAST_HEADING_GAIN * mx_, FAST_HEADING_GAIN * my_, \
+                    FAST_HEADING_GAIN * mz_
         b = self.bias
         if gn.k_i > 0.0 and (cx or cy or cz):
             ki = gn.k_i * dt
@@ -218,6 +233,9 @@ class ComplementaryFilter:
             b[1] = -bmax if v < -bmax else bmax if v > bmax else v
             v = b[2] - ki * cz
             b[2] = -bmax if v < -bmax else bmax if v > bmax else v
+        cx += fx
+        cy += fy
+        cz += fz
         gx, gy, gz = sensor.gyro_B_rad_s
         px, py, pz = self._gyro_prev if self._gyro_prev is not None else (gx, gy, gz)
         self._gyro_prev = (gx, gy, gz)
@@ -325,6 +343,7 @@ class ComplementaryFilter:
             self.q = (c * qw - s * qz, c * qx - s * qy, c * qy + s * qx, c * qz + s * qw)
             self._yaw_from_mag = True
             self._mag_err = 0.0
+            self._fast_heading_ticks = round(FAST_HEADING_S / self.dt)
             return
         self._mag_err = err
 

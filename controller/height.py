@@ -23,11 +23,11 @@ from typing import NamedTuple
 class HeightGains(NamedTuple):
     k_p: float = 6.0  # [1/s²]
     k_d: float = 4.0  # [1/s]
-    k_i: float = 6.0  # [1/s³]
+    k_i: float = 1.5  # [1/s³]
     i_max: float = 5.0  # integral authority [m/s²]
     a_max: float = 6.0  # |a_cmd| limit [m/s²]
     cos_min: float = 0.5  # lowest tilt cosine of the feed-forward
-    kappa_tau_s: float = 0.2  # time constant of the effectiveness estimate (0: κ̂ = 1)
+    kappa_tau_s: float = 0.1  # time constant of the effectiveness estimate (0: κ̂ = 1)
 
 
 KAPPA_MIN, KAPPA_MAX = 0.5, 2.0

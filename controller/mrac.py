@@ -41,13 +41,13 @@ from controller.quat import Vec3
 class MracGains(NamedTuple):
     """Gains and bounds of the augmentation (names as the parameter table's)."""
 
-    k_e: float = 60.0
+    k_e: float = 30.0
     gamma_theta: float = 2.0
-    gamma_ell: float = 0.02
-    gamma_tau: float = 400.0
+    gamma_ell: float = 0.3
+    gamma_tau: float = 300.0
     sigma_theta: float = 0.1
     sigma_ell: float = 0.1
-    sigma_tau: float = 0.05
+    sigma_tau: float = 0.01
     k_f: float = 1.0
     theta_max: float = 0.98
     ell_min: float = 0.25

@@ -34,7 +34,7 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("MRAC_G_TAU", 300.0, 0.0, 1e5, "1/s", "update gain γ_τ of τ̂_d (35)"),
     ParamSpec("MRAC_S_THETA", 0.1, 0.0, 100.0, "s/rad", "e-modification σ_Θ (35)"),
     ParamSpec("MRAC_S_LAMBDA", 0.1, 0.0, 100.0, "s/rad", "e-modification σ_Λ (35)"),
-    ParamSpec("MRAC_S_TAU", 0.05, 0.0, 100.0, "s/rad", "e-modification σ_τ (35)"),
+    ParamSpec("MRAC_S_TAU", 0.01, 0.0, 100.0, "s/rad", "e-modification σ_τ (35)"),
     ParamSpec("MRAC_KF", 1.0, 0.0, 1000.0, "rad^2/s^2", "smelt-petal pull k_F (43)"),
     ParamSpec("MRAC_TH_MAX", 0.98, 0.1, 0.999, "1", "bound of the cube |θ_i| (38)"),
     ParamSpec("MRAC_L_MIN", 0.25, 0.05, 1.0, "1", "lower bound of Λ̂/Λ_D (> 0: Λ̂ ≻ 0)"),

@@ -127,8 +127,8 @@ class Sequencer:
             dt = mission_t_us - train.t_us
             period = train.width_us + train.gap_us
             k = dt // period if period > 0 else 0
-            if k >= train.count:
-                self._train = None
+            if dt >= (train.count - 1) * period + train.width_us:
+                self._train = None  # the last pulse has ended
             elif dt - k * period < train.width_us:
                 sign = -1.0 if (train.alternate and k % 2) else 1.0
                 offset = sign * train.amplitude_rad

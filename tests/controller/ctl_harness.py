@@ -75,6 +75,7 @@ def fly(plant_setup, vehicle_setup: VehicleSetup, *, truth_interval_us: int | No
             sim.advance(reply)
             plant_rows.append(sim.truth_row())
             veh_rows.append(core.log_row())
+        accel_bias = sim.imu.accel_bias_m_s2
     cols: dict[str, np.ndarray] = {}
     p = np.array(plant_rows, dtype=float)
     v = np.array(veh_rows, dtype=float)
@@ -85,12 +86,16 @@ def fly(plant_setup, vehicle_setup: VehicleSetup, *, truth_interval_us: int | No
     for i, name in enumerate(VEHICLE_LOG_COLUMNS):
         key = f"cmd_{name}" if name in ("u1", "u2", "u3", "u4") else name
         cols[key] = v[:, i]
-    w, x, y, z = (cols[f"true_q{c}"] for c in "wxyz")
-    cols["true_roll_deg"] = np.degrees(np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)))
-    cols["true_pitch_deg"] = np.degrees(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1)))
-    cols["true_yaw_deg"] = np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+    for src in ("true_", "est_"):
+        w, x, y, z = (cols[f"{src}q{c}"] for c in "wxyz")
+        cols[f"{src}roll_deg"] = np.degrees(np.arctan2(2 * (w * x + y * z),
+                                                       1 - 2 * (x * x + y * y)))
+        cols[f"{src}pitch_deg"] = np.degrees(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1)))
+        cols[f"{src}yaw_deg"] = np.degrees(np.arctan2(2 * (w * z + x * y),
+                                                      1 - 2 * (y * y + z * z)))
     cols["height_m"] = -cols["pos_d_m"]
-    counters = {"link_vehicle": veh_link.counters.snapshot(), "core": dict(core.counters)}
+    counters = {"link_vehicle": veh_link.counters.snapshot(), "core": dict(core.counters),
+                "accel_bias_m_s2": accel_bias}
     return Flight(cols, core, counters)
 
 
@@ -106,9 +111,10 @@ def angle_deg(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
     return np.degrees(2 * np.arctan2(np.sqrt(ex * ex + ey * ey + ez * ez), np.abs(ew)))
 
 
-def tilt_deg(f: Flight) -> np.ndarray:
-    """Angle of the true body z axis from the vertical [deg]."""
-    x, y = f["true_qx"], f["true_qy"]
+def tilt_deg(f: Flight, source: str = "true_") -> np.ndarray:
+    """Angle of the body z axis from the vertical [deg], of the true attitude or the
+    estimate (``source`` "est_")."""
+    x, y = f[f"{source}qx"], f[f"{source}qy"]
     return np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
 
 
@@ -121,13 +127,14 @@ class StepFigures:
     overshoot_pct: float
 
 
-def roll_steps(f: Flight, t0_s: float, t1_s: float, *, window_s: float = 0.35
-               ) -> list[StepFigures]:
+def roll_steps(f: Flight, t0_s: float, t1_s: float, *, window_s: float = 0.35,
+               source: str = "true_") -> list[StepFigures]:
     """Figures of every step of the reference roll in [t0, t1): rise to 90 % and overshoot
-    of the true roll, over ``window_s`` after the step (the next step comes after 0.35 s)."""
+    of the roll (true, or the estimate's with ``source`` "est_"), over ``window_s`` after the
+    step (the next step comes after 0.35 s)."""
     t = f.t_s
     ref = f["ref_roll_deg"]
-    roll = f["true_roll_deg"]
+    roll = f[f"{source}roll_deg"]
     jumps = np.nonzero(np.abs(np.diff(ref)) > 0.5)[0] + 1
     out = []
     for i in jumps:
@@ -149,10 +156,12 @@ def pulse_windows(t_start_s: float, count: int, width_s: float, gap_s: float,
             for k in range(count)]
 
 
-def window_error(f: Flight, t0: float, t1: float, against: str = "cmd_") -> tuple[float, float]:
-    """RMS and max of the true attitude's angle to q_c (or q_r) over [t0, t1) [deg]."""
+def window_error(f: Flight, t0: float, t1: float, against: str = "cmd_",
+                 source: str = "true_") -> tuple[float, float]:
+    """RMS and max of the attitude's (true, or ``source`` "est_") angle to q_c (or q_r,
+    ``against`` "ref_") over [t0, t1) [deg]."""
     sl = (f.t_s >= t0) & (f.t_s < t1)
-    err = angle_deg(f.quat("true_")[sl], f.quat(against)[sl])
+    err = angle_deg(f.quat(source)[sl], f.quat(against)[sl])
     return float(np.sqrt(np.mean(err ** 2))), float(err.max())
 
 
