@@ -1,0 +1,189 @@
+"""The vehicle process (``quadhil vehicle``) on real links: TCP, UDP, a serial pty.
+
+The test plays the plant (the server of the HIL link, PX4 convention) with the PyBullet
+``Simulator`` behind a strict-lockstep ``SimulatorEnd``, and starts the vehicle as a separate
+process on an ephemeral port. Every process is stopped in a ``finally``.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hil_bridge import MavLink, SimulatorEnd, open_transport
+from hil_bridge.records import MODE_FLAG_SAFETY_ARMED
+from hil_bridge.transport_serial import pty_pair
+from plant.setup import PlantSetup
+from plant.simulator import Simulator
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@contextmanager
+def vehicle_process(*args: str):
+    """``quadhil vehicle ARGS`` as a child process; stderr is returned by ``proc.stderr``."""
+    env = dict(os.environ, MAVLINK20="1", PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "missions", "vehicle", *args], cwd=ROOT,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=5)
+
+
+def _fly_lockstep(sim: Simulator, end: SimulatorEnd, ticks: int) -> list:
+    """Boot (strict: tick 0 re-sent until answered), then ``ticks`` lockstep ticks."""
+    def frames(_k):
+        s, gps, truth = sim.frames()
+        return s, tuple(x for x in (gps, truth) if x is not None)
+
+    replies = [end.boot(frames, timeout_s=20.0)]
+    sim.advance(replies[0])
+    for _ in range(ticks - 1):
+        sensor, extras = frames(0)
+        end.send_tick(sensor, extras)
+        r = end.wait_reply()
+        replies.append(r)
+        sim.advance(r)
+    return replies
+
+
+def _finish(proc, timeout_s: float = 10.0) -> str:
+    proc.terminate()
+    _, err = proc.communicate(timeout=timeout_s)
+    return err
+
+
+def test_tcp_vehicle_answers_every_sensor_frame_and_holds_hover(tmp_path):
+    # GIVEN the plant listening on TCP (ephemeral port) and the vehicle started with --arm
+    server = open_transport("tcpin:127.0.0.1:0")
+    port = server.local_address[1]
+    link = MavLink(server, system_id=1, component_id=200)
+    end = SimulatorEnd(link, policy="strict", reply_timeout_s=5.0)
+    log = tmp_path / "vehicle.csv"
+    try:
+        with vehicle_process("--hil", f"tcp:127.0.0.1:{port}", "--arm", "--log", str(log)) \
+                as proc, Simulator(PlantSetup(seed=4)) as sim:
+            # WHEN 800 ticks are flown in strict lockstep
+            replies = _fly_lockstep(sim, end, 800)
+            h = -sim.state.p_N_m[2]
+            err = _finish(proc)
+    finally:
+        link.close()
+    # THEN each tick got exactly one answer for its time, armed, and the vehicle hovers
+    c = link.counters.snapshot()
+    assert len(replies) == 800 and c.replies == 800 and c.duplicate_replies == 0
+    assert all(r.mode & MODE_FLAG_SAFETY_ARMED for r in replies)
+    assert abs(h - 1.5) < 0.25
+    assert proc.returncode == 0, err
+    assert "sensor data flowing" in err
+    rows = log.read_text().splitlines()
+    assert len(rows) == 801 and rows[0].startswith("t_us,")
+
+
+def test_udp_vehicle_says_hello_until_data_flows_and_disarms_when_it_stops(tmp_path):
+    # GIVEN the plant serving UDP, the vehicle (udpout, armed) started before any data
+    server = open_transport("udpin:127.0.0.1:0")
+    port = server.local_address[1]
+    link = MavLink(server, system_id=1, component_id=200)
+    end = SimulatorEnd(link, policy="strict", reply_timeout_s=5.0)
+    try:
+        with vehicle_process("--hil", f"udpout:127.0.0.1:{port}", "--arm",
+                             "--link-timeout-s", "0.5") as proc, \
+                Simulator(PlantSetup(seed=4)) as sim:
+            # WHEN nothing is sent for 1.2 s  THEN HEARTBEATs arrive (about every 0.5 s)
+            deadline = time.monotonic() + 1.2
+            beats = 0
+            while time.monotonic() < deadline:
+                beats += sum(1 for m in link.recv(0.05)
+                             if getattr(m, "get_type", lambda: "")() == "HEARTBEAT")
+            # WHEN then flown for 200 ticks and the stream stops for 1.5 s
+            replies = _fly_lockstep(sim, end, 200)
+            time.sleep(1.5)
+            err = _finish(proc)
+    finally:
+        link.close()
+    assert beats >= 2
+    assert len(replies) == 200 and all(r.armed for r in replies)
+    # THEN the vehicle disarms and says so
+    assert "HIL link lost" in err and "disarmed" in err
+
+
+def test_disarmed_vehicle_answers_zeros(tmp_path):
+    # GIVEN a vehicle started without --arm
+    server = open_transport("tcpin:127.0.0.1:0")
+    link = MavLink(server, system_id=1, component_id=200)
+    end = SimulatorEnd(link, policy="strict", reply_timeout_s=5.0)
+    try:
+        with vehicle_process("--hil", f"tcp:127.0.0.1:{server.local_address[1]}") as proc, \
+                Simulator(PlantSetup(seed=4)) as sim:
+            # WHEN flown for 50 ticks
+            replies = _fly_lockstep(sim, end, 50)
+            _finish(proc)
+    finally:
+        link.close()
+    # THEN every answer is all zeros without the armed bit
+    assert all(r.controls == (0.0,) * 16 and not r.armed for r in replies)
+
+
+def test_truth_estimator_asks_the_plant_for_ground_truth_at_the_tick_rate():
+    # GIVEN a vehicle with --estimator truth
+    server = open_transport("tcpin:127.0.0.1:0")
+    link = MavLink(server, system_id=1, component_id=200)
+    end = SimulatorEnd(link, policy="strict", reply_timeout_s=5.0)
+    try:
+        with vehicle_process("--hil", f"tcp:127.0.0.1:{server.local_address[1]}", "--arm",
+                             "--estimator", "truth") as proc, \
+                Simulator(PlantSetup(seed=4)) as sim:
+            _fly_lockstep(sim, end, 30)
+            _finish(proc)
+    finally:
+        link.close()
+    # THEN it sent COMMAND_LONG SET_MESSAGE_INTERVAL(HIL_STATE_QUATERNION, 1000 µs)
+    cmds = [m for m in end.other_messages if m.get_type() == "COMMAND_LONG"]
+    assert any(m.command == 511 and m.param1 == 115 and m.param2 == 1000 for m in cmds)
+
+
+def test_serial_vehicle_flies_over_a_pty():
+    # GIVEN a pseudo-terminal: the plant on the master, the vehicle on the slave device
+    master = pty_pair()
+    link = MavLink(master, system_id=1, component_id=200)
+    end = SimulatorEnd(link, policy="strict", reply_timeout_s=5.0)
+    try:
+        with vehicle_process("--hil", f"{master.slave_path},921600", "--arm") as proc, \
+                Simulator(PlantSetup(seed=4)) as sim:
+            # WHEN 300 ticks are flown
+            replies = _fly_lockstep(sim, end, 300)
+            _finish(proc)
+    finally:
+        link.close()
+    # THEN every tick is answered, armed
+    assert len(replies) == 300 and all(r.armed for r in replies)
+    assert np.isfinite([r.controls[0] for r in replies]).all()
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--hil", "ftp:127.0.0.1:1"], ["ftp", "unknown scheme"]),
+    (["--param", "ATT_KQ=-5"], ["ATT_KQ", "outside the allowed range"]),
+    (["--param", "NOSUCH=1"], ["unknown parameter 'NOSUCH'"]),
+])
+def test_bad_arguments_exit_2_with_a_clear_message(args, words):
+    # GIVEN a bad URL or parameter  WHEN the vehicle starts  THEN exit 2 naming the problem
+    with vehicle_process(*args) as proc:
+        _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 2
+    for w in words:
+        assert w in err
