@@ -62,6 +62,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="give up when no peer or no first reply within this time (default 120)")
     p.add_argument("--link-loss-s", type=float, default=0.5,
                    help="realtime: stop the rotors after this much silence (default 0.5)")
+    p.add_argument("--allow-serial-over", action="store_true",
+                   help="run a serial link whose baud rate cannot carry the traffic (warn "
+                        "instead of refusing; e.g. USB CDC-ACM ports ignore the baud)")
     p.add_argument("--px4", action="store_true",
                    help="defaults for a PX4 SITL: --policy px4 --rate-hz 250 "
                         "--geometry px4_quad_x --start ground")
@@ -96,9 +99,10 @@ def build_setup(args: argparse.Namespace):
 
 
 def main(args: argparse.Namespace) -> int:
+    from hil_bridge.budget import SerialBudgetError, check_serial_budget
     from hil_bridge.link import MavLink
     from hil_bridge.lockstep import LockstepTimeout
-    from hil_bridge.transport import open_transport
+    from hil_bridge.transport import open_transport, parse_url
     from plant.simulator import Simulator
     from plant.simulator_link import PlantLoop, PlantRunError, print_summary
     from plant.world import WorldError
@@ -119,6 +123,23 @@ def main(args: argparse.Namespace) -> int:
     url = args.hil or DEFAULT_HIL
     if mode == "lockstep" and policy == "px4" and setup.rate_hz > 1000:
         print("quadhil plant: note: PX4 expects 250 Hz sensor data", file=sys.stderr)
+    try:
+        spec = parse_url(url)
+    except ValueError as exc:
+        print(f"quadhil plant: --hil {url!r}: {exc}", file=sys.stderr)
+        return 2
+    if spec.scheme == "serial":
+        s = setup.sensors
+        try:
+            check_serial_budget(
+                spec.baud, setup.rate_hz, allow_over=args.allow_serial_over,
+                gps_rate_hz=s.gps_rate_hz, truth_rate_hz=s.ground_truth_rate_hz,
+                signed=args.signing_key is not None,
+            )
+        except SerialBudgetError as exc:
+            print(f"quadhil plant: --hil {url!r}: {exc}\n(lower --rate-hz, raise the baud "
+                  "rate, or pass --allow-serial-over)", file=sys.stderr)
+            return 2
     try:
         transport = open_transport(url)
     except (ValueError, OSError) as exc:

@@ -9,9 +9,10 @@ vehicle held still (``SimulatorEnd.boot``: strict re-sends tick 0, px4 lets held
 at ``rate_hz``); then exactly one tick per reply. ``strict`` stops with ``LockstepTimeout``
 naming the tick when a reply does not come within ``reply_timeout_s``; ``px4`` holds the
 last command after ``hold_timeout_s`` (Gazebo's 10 ms), so a slow or silent autopilot never
-deadlocks the plant. Real time: ticks are paced on the wall clock, the latest actuator
-frame is applied (zero-order hold), late and missing replies are counted, and after
-``link_loss_s`` of silence the rotors are stopped (a ``link lost`` line is printed).
+deadlocks the plant. Real time (``hil_bridge.realtime.RealtimeSimulatorEnd``): ticks are
+paced on the wall clock, each tick is simulated with the latest actuator frame received
+before its frames went out (zero-order hold), late and missing replies are counted, and
+after ``link_loss_s`` of silence the rotors are stopped (a ``link lost`` line is printed).
 
 Single-threaded runs over the in-memory link interleave both ends by hand:
 ``loop.send()`` (this tick's frames), the vehicle answers, ``loop.receive(0)`` (apply it);
@@ -125,6 +126,8 @@ class PlantLoop:
         self.boot_ticks = 0
         self.link_losses = 0
         self.message_intervals: dict[int, int] = {}
+        self.realtime_stats: Any = None  # RealtimeStats of a real-time run
+        self._queue = self.end.other_messages  # where non-HIL messages arrive
         self._gui = sim.world.gui
         self._t0_wall = time.perf_counter()
         self._next_progress = self._t0_wall + 2.0
@@ -138,7 +141,7 @@ class PlantLoop:
 
     def service_messages(self) -> None:
         """Handle the non-HIL messages received so far (SET_MESSAGE_INTERVAL ...)."""
-        queue = self.end.other_messages
+        queue = self._queue
         while queue:
             msg = queue.popleft()
             if msg.get_type() == "COMMAND_LONG":
@@ -162,7 +165,7 @@ class PlantLoop:
     # -- the interleaved single-thread API -------------------------------------------------
     def send(self) -> bool:
         """Send this tick's frames (and handle messages received so far)."""
-        if self.end.other_messages:
+        if self._queue:
             self.service_messages()
         sensor, extras = self._outgoing()
         return self.end.send_tick(sensor, extras)
@@ -267,7 +270,7 @@ class PlantLoop:
         if k > 0:
             self.sim.advance_held()
             self.boot_ticks += 1
-        if self.end.other_messages:
+        if self._queue:
             self.service_messages()
         return self._outgoing()
 
@@ -317,72 +320,55 @@ class PlantLoop:
                 )
 
     def _run_realtime(self, max_ticks: int | None) -> str:
+        """Wall-clock ticks through ``RealtimeSimulatorEnd``: each tick's frames go out at
+        its deadline and the tick is simulated at once with the latest command received
+        before it (causal zero-order hold); held still until the first command; rotors
+        stopped while the link is lost."""
+        from hil_bridge.realtime import RealtimeSimulatorEnd
+
         sim = self.sim
-        end = self.end
-        c = self.link.counters
-        dt_ns = sim.dt_us * 1000
-        loss_ns = int(self.link_loss_s * 1e9)
-        latest: ActuatorFrame | None = None
-        last_heard = None
-        lost = False
-        next_tick = time.perf_counter_ns()
-        while True:
-            if sim.finished:
-                return "duration"
-            if max_ticks is not None and self.ticks >= max_ticks:
-                return "ticks"
-            if end.peer_lost and latest is not None:
-                return "peer_lost"
-            self.send()
-            t_sent = sim.t_us
-            got_current = False
-            next_tick += dt_ns
-            now = time.perf_counter_ns()
-            if next_tick < now - 50 * dt_ns:  # far behind the wall clock: re-anchor
-                next_tick = now
+        rt = RealtimeSimulatorEnd(
+            self.link, sim.setup.rate_hz, policy=self.policy,
+            silence_timeout_s=self.link_loss_s,
+            on_link_lost=lambda: self._say(
+                f"plant: link lost at sim t {sim.t_us * 1e-6:.3f} s (no actuator frame for "
+                f"{self.link_loss_s} s): rotors stopped"),
+            on_link_restored=lambda: self._say(
+                f"plant: link back at sim t {sim.t_us * 1e-6:.3f} s"),
+        )
+        rt.other_messages.extend(self.end.other_messages)  # heard while waiting for the peer
+        self.end.other_messages.clear()
+        self._queue = rt.other_messages
+        rt.start()
+        try:
             while True:
-                wait = (next_tick - time.perf_counter_ns()) / 1e9
-                items = self.link.recv(max(0.0, wait))
-                for item in items:
-                    if type(item) is ActuatorFrame:
-                        c.replies += 1
-                        if item.t_us < t_sent:
-                            c.late_replies += 1
-                        else:
-                            got_current = True
-                        if latest is None or item.t_us >= latest.t_us:
-                            latest = item
-                        last_heard = time.perf_counter_ns()
-                    elif type(item) in (SensorFrame, GpsFrame, GroundTruthFrame):
-                        c.unexpected_msgid += 1
-                    else:
-                        end.other_messages.append(item)
-                if time.perf_counter_ns() >= next_tick:
-                    break
-            if latest is None:
-                sim.advance_held()  # boot: held still until the first actuator frame
-                self.boot_ticks += 1
-                if time.perf_counter() - self._t0_wall > self.boot_timeout_s:
-                    raise PlantRunError(
-                        f"plant: no HIL_ACTUATOR_CONTROLS within {self.boot_timeout_s} s "
-                        f"({self.boot_ticks} held ticks sent)\n"
-                        + c.snapshot().format(self.link.transport.url)
-                    )
-                continue
-            if not got_current:
-                c.missing_replies += 1
-            silent = last_heard is not None and time.perf_counter_ns() - last_heard > loss_ns
-            if silent and not lost:
-                lost = True
-                self.link_losses += 1
-                self._say(f"plant: link lost at sim t {sim.t_us * 1e-6:.3f} s "
-                          f"(no actuator frame for {self.link_loss_s} s): rotors stopped")
-            elif lost and not silent:
-                lost = False
-                self._say(f"plant: link back at sim t {sim.t_us * 1e-6:.3f} s")
-            self.apply(None if lost else latest)
-            if not self.ticks & 255:
-                self._progress()
+                if sim.finished:
+                    return "duration"
+                if max_ticks is not None and self.ticks >= max_ticks:
+                    return "ticks"
+                if rt.latest is not None and self.link.peer_lost:
+                    return "peer_lost"
+                if self._queue:
+                    self.service_messages()
+                sensor, extras = self._outgoing()
+                act = rt.step(sensor, extras)
+                if rt.latest is None:
+                    sim.advance_held()  # boot: held still until the first actuator frame
+                    self.boot_ticks += 1
+                    if time.perf_counter() - self._t0_wall > self.boot_timeout_s:
+                        raise PlantRunError(
+                            f"plant: no HIL_ACTUATOR_CONTROLS within {self.boot_timeout_s} s "
+                            f"({self.boot_ticks} held ticks sent)\n"
+                            + self.link.counters.snapshot().format(self.link.transport.url)
+                        )
+                    continue
+                self.apply(act)  # None while the link is lost: rotors stopped
+                if not self.ticks & 255:
+                    self._progress()
+        finally:
+            stats = rt.finish()
+            self.link_losses = stats.link_losses
+            self.realtime_stats = stats
 
 
 def run_memory(

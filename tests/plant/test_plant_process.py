@@ -182,10 +182,12 @@ def test_garbage_on_the_link_is_counted_and_skipped(plant_process):
 
 
 def test_bad_arguments_are_named():
-    # GIVEN a bad link string or a bad value WHEN the plant starts THEN it exits 2 naming it
+    # GIVEN a bad link string, a bad value, or a serial baud rate too low for 1 kHz HIL
+    # WHEN the plant starts THEN it exits 2 naming what is wrong
     for args, fragment in ((["--hil", "tcpx:1:2"], "tcpx"),
                            (["--rate-hz", "333"], "rate_hz = 333"),
-                           (["--reply-timeout-s", "0"], "--reply-timeout-s")):
+                           (["--reply-timeout-s", "0"], "--reply-timeout-s"),
+                           (["--hil", "/dev/ttyNONE0,115200"], "highest sensor rate that fits")):
         r = subprocess.run([sys.executable, "-m", "missions.cli", "plant", *args], cwd=ROOT,
                            capture_output=True, text=True, timeout=30)
         assert r.returncode == 2 and fragment in r.stderr, r.stderr
