@@ -16,9 +16,10 @@ mission as run, with every default filled in.
 from __future__ import annotations
 
 import math
+import struct
 import tomllib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field, fields, is_dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -41,6 +42,8 @@ GEOMETRIES = ("paper", "px4_quad_x")
 ESTIMATORS = ("filter", "truth")
 POLICIES = ("strict", "px4")
 LAWS = ("paper", "px4", "lee")
+_CHOICES = {"mode": MODES, "link": LINKS, "start": STARTS, "geometry": GEOMETRIES,
+            "estimator": ESTIMATORS, "policy": POLICIES}
 MAX_DURATION_S = 2147.0  # mission items carry t_us in an int32
 FRAME_RADIUS_M = 0.20  # a payload must sit on the airframe: |(x, y)| <= arm 0.175 m + margin
 FRAME_HALF_HEIGHT_M = 0.10
@@ -139,6 +142,34 @@ class Mission:
         return "\n".join(lines) + "\n"
 
 
+    def with_overrides(self, **changes: Any) -> Mission:
+        """The same mission with ``[mission]`` keys changed (mode, link, seed, estimator ...),
+        validated as in a file."""
+        ctx = _Ctx(self.source, "mission (override)")
+        checked: dict[str, Any] = {}
+        for key, value in changes.items():
+            if value is None:
+                continue
+            if key == "seed":
+                checked[key] = ctx.integer(changes, key, lo=0, hi=2**32 - 1)
+            elif key in _CHOICES:
+                checked[key] = ctx.choice(changes, key, _CHOICES[key])
+            else:
+                raise MissionError(f"{self.source}: cannot override [mission] {key}")
+        new = replace(self, **checked)
+        _check_link_and_mode(new.link, new.mode, self.source)
+        return new
+
+
+def _check_link_and_mode(link: str, mode: str, source: str) -> None:
+    if link == "memory" and mode != "lockstep":
+        raise MissionError(
+            f"{source}: [mission] link = \"memory\" with mode = {mode!r}: the in-memory link "
+            "runs plant and controller in one thread and can only fly lockstep "
+            "(use link = \"udp\", \"tcp\" or \"serial\" for real time)"
+        )
+
+
 # -- loading ------------------------------------------------------------------------------
 def shipped_missions() -> dict[str, Path]:
     """Missions shipped in the package, by name (file stem with dashes)."""
@@ -220,12 +251,7 @@ def _build(doc: Mapping[str, Any], source: str, overrides: Mapping[str, Any]) ->
     geometry = ctx.choice(m, "geometry", GEOMETRIES, default="paper")
     estimator = ctx.choice(m, "estimator", ESTIMATORS, default="filter")
     policy = ctx.choice(m, "policy", POLICIES, default="strict")
-    if link == "memory" and mode != "lockstep":
-        raise MissionError(
-            f"{source}: [mission] link = \"memory\" with mode = {mode!r}: the in-memory link "
-            "runs plant and controller in one thread and can only fly lockstep "
-            "(use link = \"udp\", \"tcp\" or \"serial\" for real time)"
-        )
+    _check_link_and_mode(link, mode, source)
 
     vehicle = dict(_table(doc, "vehicle", source))
     sensors = dict(_table(doc, "sensors", source))
@@ -370,8 +396,6 @@ def _event(raw: Mapping[str, Any], i: int, source: str, duration_s: float, last_
 
 
 def _through_the_wire(event: ControllerEvent) -> ControllerEvent:
-    import struct
-
     item = encode_event(event)
     f32 = struct.Struct("<f")
 
@@ -384,9 +408,8 @@ def _through_the_wire(event: ControllerEvent) -> ControllerEvent:
 
 
 def _check_controller_params(values: Mapping[str, Any], source: str) -> dict[str, Any]:
-    from controller.parameters import PARAM_SPECS
-
     from controller.param_table import ParamError, ParamTable
+    from controller.parameters import PARAM_SPECS
 
     table = ParamTable(PARAM_SPECS)
     out = {}
@@ -397,9 +420,13 @@ def _check_controller_params(values: Mapping[str, Any], source: str) -> dict[str
                 + ", ".join(s.name.lower() for s in table)
             )
         try:
-            out[table.spec(key).name] = table.set(key, value)
+            value = table.set(key, value)
         except ParamError as exc:
             raise MissionError(f"{source}: [controller] {key} = {value!r}: {exc}") from None
+        if isinstance(value, float):
+            # parameters travel as float32 (PARAM_SET): fly that value on every link
+            value = struct.unpack("<f", struct.pack("<f", value))[0]
+        out[table.spec(key).name] = value
     return out
 
 

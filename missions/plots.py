@@ -72,7 +72,9 @@ def _closeup_windows(tel: Telemetry, mission: Any) -> list[tuple[str, float, flo
         # the train has them (pulse 0 follows the switch-on transient least cleanly)
         k0 = 1 if ev.count >= 3 else 0
         start = t0 + k0 * period - 0.15
-        stop = start + min(ev.count - k0, 2) * period + 0.15
+        pulses = min(ev.count - k0, 2)
+        stop = start + 0.15 + (pulses - 1) * period + ev.width_us * 1e-6 + min(
+            0.6, ev.gap_us * 1e-6)
         i = min(int(np.searchsorted(tel.t_s, start + 0.15)), tel.n - 1)
         label = "with adaptation" if adaptive[i] else "baseline"
         windows.setdefault(label, (start, stop))

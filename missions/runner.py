@@ -1,0 +1,396 @@
+"""The mission runner: fly one mission and turn it into DESIGN §7's outputs.
+
+Over a network or serial link the runner starts the vehicle process, drives it through MAVSDK
+(connect, set the ``[controller]`` parameters, upload the controller events as mission items,
+arm, start the mission), then starts the plant process, which flies the mission's duration in
+lockstep (or real time) and exits. Arming before the plant's first sensor frame makes the
+first tick the flight start on both ends (docs/architecture.md §3), so a lockstep run repeats
+bit for bit. Over the in-memory link plant and flight core run in this process, through the
+same MAVLink bytes.
+
+Afterwards: ``telemetry.csv`` (the two tick logs joined), ``metrics.json``, ``plots/*.png``,
+``mission.toml`` (as run); ``flight.tlog`` is written by the plant as it goes; the processes'
+own output goes to ``plant.log`` and ``vehicle.log``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, TextIO
+
+from missions.mission_file import Mission
+
+SERIAL_BAUD = 921600
+PLANT_BOOT_TIMEOUT_S = 60.0
+
+
+class RunError(RuntimeError):
+    """The flight could not be flown or its outputs not written; the message says why."""
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How to fly a mission.
+
+    out_dir : where the outputs go (created).
+    link : overrides ``[mission] link`` (udp | tcp | serial | memory).
+    realtime : overrides ``[mission] mode`` with "realtime".
+    plant_url : a running plant's HIL server URL (e.g. ``tcp:127.0.0.1:4560``): the runner
+        does not start a plant; the vehicle it starts connects there.
+    vehicle_url : a running vehicle's MAVSDK URL (e.g. ``udpin://127.0.0.1:14540``): the
+        runner does not start a vehicle and flies the one that talks there.
+    serial_device : for link "serial", the plant's device (``/dev/ttyACM0``); None: a
+        pseudo-terminal pair is made and the vehicle gets the other end.
+    gcs_url : an extra ground link of the vehicle (QGroundControl, MAVProxy); None: none.
+    progress : stream for progress lines (None: quiet).
+    """
+
+    out_dir: Path
+    link: str | None = None
+    realtime: bool = False
+    plant_url: str | None = None
+    vehicle_url: str | None = None
+    serial_device: str | None = None
+    baud: int = SERIAL_BAUD
+    gcs_url: str | None = "udpout:127.0.0.1:14550"
+    progress: TextIO | None = field(default=sys.stderr, repr=False)
+    python: str = sys.executable
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What a run produced."""
+
+    out_dir: Path
+    telemetry_csv: Path
+    metrics: dict[str, Any]
+    plots: list[Path]
+    wall_s: float
+
+
+def run_mission(mission: Mission, options: RunOptions) -> RunResult:
+    """Fly ``mission`` as ``options`` say; raises ``RunError`` with the reason on failure."""
+    if options.link:
+        mission = _override(mission, link=options.link)
+    if options.realtime:
+        mission = _override(mission, mode="realtime")
+    out = Path(options.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "mission.toml").write_text(mission.to_toml(), encoding="utf-8")
+    t0 = time.perf_counter()
+    if mission.link == "memory":
+        extra = _fly_in_memory(mission, out, options)
+    else:
+        extra = _fly_processes(mission, out, options)
+    wall_s = time.perf_counter() - t0
+    return _outputs(mission, out, extra, wall_s, options)
+
+
+def _override(mission: Mission, **changes: Any) -> Mission:
+    """The mission with ``[mission]`` keys changed, validated as in a file (a link the mode
+    cannot use is caught here)."""
+    return mission.with_overrides(**changes)
+
+
+def _say(options: RunOptions, text: str) -> None:
+    if options.progress is not None:
+        print(text, file=options.progress, flush=True)
+
+
+# -- in memory ----------------------------------------------------------------------------
+def _fly_in_memory(mission: Mission, out: Path, options: RunOptions) -> dict[str, Any]:
+    from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+    from hil_bridge.records import ActuatorFrame
+    from hil_bridge.ticklog import TickLog
+    from plant.simulator_link import run_memory
+
+    core = FlightCore(mission.vehicle_setup(), frame_type=ActuatorFrame)
+    result = core.arm()
+    if not result.accepted:
+        raise RunError(f"{mission.name}: the flight core refused to arm: {result.reason}")
+    vlog = TickLog(out / "vehicle.csv", VEHICLE_LOG_COLUMNS)
+    step, log_row, set_gps, append = core.step, core.log_row, core.set_gps, vlog.append
+    n = 0
+    t_last = time.perf_counter()
+
+    def answer(sensor, truth, gps):
+        nonlocal n, t_last
+        if gps is not None:
+            set_gps(gps)
+        act = step(sensor, truth)
+        append(log_row())
+        n += 1
+        if not n % 2000:
+            now = time.perf_counter()
+            _say(options, f"run: {mission.name}: t = {n / mission.rate_hz:6.2f} s "
+                          f"({2000 / mission.rate_hz / (now - t_last):5.1f}x real time)")
+            t_last = now
+        return act
+
+    _say(options, f"run: {mission.name}: in memory, lockstep, {mission.duration_s} s")
+    t0 = time.perf_counter()
+    try:
+        res = run_memory(mission.plant_setup(), answer, log_path=out / "plant.csv",
+                         tlog_path=out / "flight.tlog")
+    except Exception as exc:
+        raise RunError(f"{mission.name}: in-memory flight failed: {exc}") from exc
+    finally:
+        vlog.close()
+    wall = time.perf_counter() - t0
+    return {
+        "link": "memory", "mode": "lockstep", "plant_ticks": res.ticks,
+        "flight_wall_s": wall, "real_time_factor": res.sim_time_s / wall if wall else None,
+        "link_counters": {"plant": _counters_dict(res.counters)},
+    }
+
+
+def _counters_dict(snapshot: Any) -> dict[str, Any]:
+    if hasattr(snapshot, "as_dict"):
+        return snapshot.as_dict()
+    if hasattr(snapshot, "_asdict"):
+        return dict(snapshot._asdict())
+    from dataclasses import asdict, is_dataclass
+
+    if is_dataclass(snapshot):
+        return asdict(snapshot)
+    return {"repr": repr(snapshot)}
+
+
+# -- processes ----------------------------------------------------------------------------
+def free_port(kind: int = socket.SOCK_DGRAM) -> int:
+    """A port that is free on 127.0.0.1 right now (UDP or TCP)."""
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass
+class _Proc:
+    name: str
+    popen: subprocess.Popen
+    log_path: Path
+    lines: list[str] = field(default_factory=list)
+    reader: threading.Thread | None = None
+
+
+def _start(name: str, argv: list[str], log_path: Path, options: RunOptions,
+           echo: Callable[[str], bool] | None = None) -> _Proc:
+    log = open(log_path, "w", encoding="utf-8")  # noqa: SIM115 (closed by the reader thread)
+    env = dict(os.environ, PYTHONUNBUFFERED="1", MAVLINK20="1")
+    popen = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                             stdin=subprocess.DEVNULL, env=env, text=True, bufsize=1,
+                             start_new_session=True)
+    proc = _Proc(name, popen, log_path)
+
+    def pump() -> None:
+        with log:
+            for line in popen.stdout:
+                log.write(line)
+                log.flush()
+                proc.lines.append(line.rstrip("\n"))
+                if echo is not None and echo(line) and options.progress is not None:
+                    print(line.rstrip("\n"), file=options.progress, flush=True)
+
+    proc.reader = threading.Thread(target=pump, name=f"{name}-output", daemon=True)
+    proc.reader.start()
+    return proc
+
+
+def _stop(proc: _Proc | None, timeout_s: float = 5.0) -> int | None:
+    """Stop a process we started: SIGTERM (clean stop, logs flushed), then SIGKILL."""
+    if proc is None:
+        return None
+    p = proc.popen
+    if p.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
+            p.send_signal(signal.SIGTERM)
+        try:
+            p.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout_s)
+    if proc.reader is not None:
+        proc.reader.join(timeout=2.0)
+    return p.returncode
+
+
+def _tail(proc: _Proc, n: int = 12) -> str:
+    return "\n".join(f"  {proc.name}> {line}" for line in proc.lines[-n:])
+
+
+def _hil_urls(mission: Mission, options: RunOptions, stack: contextlib.ExitStack
+              ) -> tuple[str, str]:
+    """(plant URL, vehicle URL) of the HIL link."""
+    if mission.link == "udp":
+        port = free_port(socket.SOCK_DGRAM)
+        return f"udpin:127.0.0.1:{port}", f"udpout:127.0.0.1:{port}"
+    if mission.link == "tcp":
+        port = free_port(socket.SOCK_STREAM)
+        return f"tcpin:127.0.0.1:{port}", f"tcp:127.0.0.1:{port}"
+    if mission.link == "serial":
+        if options.serial_device:
+            return f"{options.serial_device},{options.baud}", ""
+        from missions.pty_relay import PtyRelay
+
+        relay = stack.enter_context(PtyRelay())
+        return f"{relay.device_a},{options.baud}", f"{relay.device_b},{options.baud}"
+    raise RunError(f"link {mission.link!r} is not a process link")
+
+
+def _vehicle_model_file(mission: Mission, out: Path) -> Path:
+    """The vehicle's own mission file: [mission] and [design] and the law, nothing it must
+    receive over MAVLink (parameters and events come from the ground, as on a real vehicle)."""
+    text = mission.to_toml()
+    keep: list[str] = []
+    section = ""
+    for line in text.splitlines():
+        if line.startswith("["):
+            section = line.strip()
+        if section in ("[[event]]",):
+            continue
+        if section == "[controller]" and line and not line.startswith(("[", "law")):
+            continue
+        keep.append(line)
+    path = out / "vehicle_model.toml"
+    path.write_text("\n".join(keep) + "\n", encoding="utf-8")
+    return path
+
+
+def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str, Any]:
+    from controller.parameters import PARAM_SPECS
+    from missions.mavsdk_driver import DriverError, VehicleDriver
+
+    cli = [options.python, "-m", "missions.cli"]
+    vehicle = plant = None
+    driver = None
+    with contextlib.ExitStack() as stack:
+        if options.plant_url:
+            plant_url, vehicle_hil = None, options.plant_url
+        else:
+            plant_url, vehicle_hil = _hil_urls(mission, options, stack)
+        try:
+            if options.vehicle_url:
+                api_url = options.vehicle_url
+            else:
+                if not vehicle_hil:
+                    raise RunError("serial runs on a named device need --vehicle URL (the "
+                                   "board's ground link)")
+                api_port = free_port(socket.SOCK_DGRAM)
+                api_url = f"udpin://127.0.0.1:{api_port}"
+                argv = [*cli, "vehicle", "--hil", vehicle_hil,
+                        "--mission", str(_vehicle_model_file(mission, out)),
+                        "--api", f"udpout:127.0.0.1:{api_port}",
+                        "--log", str(out / "vehicle.csv")]
+                if options.gcs_url:
+                    argv += ["--api", options.gcs_url]
+                vehicle = _start("vehicle", argv, out / "vehicle.log", options)
+                _say(options, f"run: {mission.name}: vehicle started (HIL {vehicle_hil}, "
+                              f"ground {api_url})")
+            driver = stack.enter_context(VehicleDriver(api_url, log_path=out / "mavsdk.log"))
+            kinds = {s.name: s.kind for s in PARAM_SPECS}
+            driver.set_params(dict(mission.controller), kinds)
+            driver.upload_mission(mission.mission_items())
+            driver.arm()
+            if mission.controller_events:
+                driver.start_mission()
+            _say(options, f"run: {mission.name}: {len(mission.controller)} parameters set, "
+                          f"{len(mission.controller_events)} mission items uploaded, armed")
+            if plant_url is None:
+                return _follow_running_plant(mission, driver, options)
+            argv = [*cli, "plant", "--hil", plant_url, "--mission",
+                    str(out / "mission.toml"), "--log", str(out / "plant.csv"),
+                    "--tlog", str(out / "flight.tlog"), "--mode", mission.mode,
+                    "--policy", mission.policy, "--boot-timeout-s", str(PLANT_BOOT_TIMEOUT_S)]
+            t0 = time.perf_counter()
+            plant = _start("plant", argv, out / "plant.log", options,
+                           echo=lambda line: line.startswith("plant: t"))
+            timeout_s = 60.0 + 20.0 * mission.duration_s
+            try:
+                rc = plant.popen.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                raise RunError(f"{mission.name}: the plant did not finish within {timeout_s:g} "
+                               f"s of wall time\n{_tail(plant)}") from None
+            wall = time.perf_counter() - t0
+            plant.reader.join(timeout=2.0)
+            if rc != 0:
+                raise RunError(f"{mission.name}: the plant exited with status {rc}\n"
+                               f"{_tail(plant)}" + (f"\n{_tail(vehicle)}" if vehicle else ""))
+            if vehicle is not None and vehicle.popen.poll() is not None:
+                raise RunError(f"{mission.name}: the vehicle exited early (status "
+                               f"{vehicle.popen.returncode})\n{_tail(vehicle)}")
+            return {
+                "link": mission.link, "mode": mission.mode, "plant_wall_s": wall,
+                "plant_summary": [ln for ln in plant.lines if ln.startswith("plant: ended")],
+                "link_counters_text": _counter_lines(plant.lines),
+            }
+        except DriverError as exc:
+            tail = f"\n{_tail(vehicle)}" if vehicle else ""
+            raise RunError(f"{mission.name}: {exc}{tail}") from None
+        finally:
+            if driver is not None:
+                driver.close()
+            _stop(plant)
+            rc_vehicle = _stop(vehicle)
+            if vehicle is not None and rc_vehicle not in (0, None, -signal.SIGTERM):
+                _say(options, f"run: vehicle exited with status {rc_vehicle}\n{_tail(vehicle)}")
+
+
+def _counter_lines(lines: list[str]) -> list[str]:
+    out, on = [], False
+    for line in lines:
+        if line.startswith("plant: ended"):
+            on = True
+            continue
+        if on:
+            out.append(line)
+    return out
+
+
+def _follow_running_plant(mission: Mission, driver: Any, options: RunOptions) -> dict[str, Any]:
+    raise RunError(
+        f"{mission.name}: with --plant URL the plant is not ours and its truth log is not "
+        "available to this run; start the plant with --log and --tlog and collect them"
+    )
+
+
+# -- outputs ------------------------------------------------------------------------------
+def _outputs(mission: Mission, out: Path, extra: dict[str, Any], wall_s: float,
+             options: RunOptions) -> RunResult:
+    from missions.metrics import Telemetry, compute_metrics
+    from missions.plots import write_plots
+    from missions.telemetry import TelemetryError, merge_logs
+
+    telemetry_csv = out / "telemetry.csv"
+    try:
+        rows = merge_logs(out / "plant.csv", out / "vehicle.csv", telemetry_csv)
+    except TelemetryError as exc:
+        raise RunError(f"{mission.name}: {exc}") from None
+    tel = Telemetry.from_csv(telemetry_csv)
+    flight_s = float(tel.t_s[-1]) if rows else 0.0
+    extra = dict(extra, run_wall_s=wall_s, rows=rows)
+    wall_key = "flight_wall_s" if "flight_wall_s" in extra else "plant_wall_s"
+    if extra.get("real_time_factor") is None and extra.get(wall_key):
+        extra["real_time_factor"] = flight_s / extra[wall_key]
+    metrics = compute_metrics(tel, mission, extra=extra)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+    plots = write_plots(tel, mission, out / "plots")
+    _say(options, f"run: {mission.name}: {rows} ticks, {flight_s:.2f} s of flight, "
+                  f"{extra.get('real_time_factor') or float('nan'):.1f}x real time; outputs "
+                  f"in {out}")
+    return RunResult(out, telemetry_csv, metrics, plots, wall_s)
+
+
+def with_out_dir(options: RunOptions, out_dir: Path) -> RunOptions:
+    return replace(options, out_dir=out_dir)

@@ -1,0 +1,129 @@
+"""``telemetry.csv`` (DESIGN §7): the plant's truth log and the vehicle's log, joined per tick.
+
+The plant writes ``plant.csv`` (``plant.simulator.PLANT_LOG_COLUMNS``), the vehicle
+``vehicle.csv`` (``controller.flight_core.VEHICLE_LOG_COLUMNS``); both rows of a tick carry
+the same ``t_us``. The join keeps the ticks both ends completed from flight start on
+(``mission_t_us >= 0``), puts mission time in ``t_s``, adds the ZYX Euler angles of the
+true attitude and the true height, and writes every value with ``repr`` so that two
+identical runs give byte-identical files.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from hil_bridge.ticklog import TickLog
+from missions.attitude_arrays import euler_zyx_deg
+
+# telemetry column <- (source, column); "plant" or "vehicle" logs, or derived (None)
+_FROM_PLANT = (
+    "true_qw", "true_qx", "true_qy", "true_qz",
+    "true_p_rad_s", "true_q_rad_s", "true_r_rad_s",
+    "pos_n_m", "pos_e_m", "pos_d_m", "vel_n_m_s", "vel_e_m_s", "vel_d_m_s",
+    "rotor1_rad_s", "rotor2_rad_s", "rotor3_rad_s", "rotor4_rad_s",
+    "u1", "u2", "u3", "u4", "payload_kg",
+    "dist_tx_N_m", "dist_ty_N_m", "dist_tz_N_m",
+)
+_FROM_VEHICLE = (
+    "est_qw", "est_qx", "est_qy", "est_qz", "est_p_rad_s", "est_q_rad_s", "est_r_rad_s",
+    "cmd_qw", "cmd_qx", "cmd_qy", "cmd_qz", "cmd_roll_deg", "cmd_pitch_deg", "cmd_yaw_deg",
+    "cmd_p_rad_s", "cmd_q_rad_s", "cmd_r_rad_s",
+    "ref_qw", "ref_qx", "ref_qy", "ref_qz", "ref_roll_deg", "ref_pitch_deg", "ref_yaw_deg",
+    "height_sp_m", "height_est_m",
+    "theta1_hat", "theta2_hat", "theta3_hat", "lambda1_hat", "lambda2_hat", "lambda3_hat",
+    "taud1_hat", "taud2_hat", "taud3_hat", "adaptive", "armed",
+    "e1_rad_s", "e2_rad_s", "e3_rad_s",
+    "tau_c1_N_m", "tau_c2_N_m", "tau_c3_N_m",
+    "tau_ach1_N_m", "tau_ach2_N_m", "tau_ach3_N_m",
+    "saturation",
+)
+TELEMETRY_COLUMNS: tuple[str, ...] = (
+    "t_s", "t_us",
+    "true_qw", "true_qx", "true_qy", "true_qz",
+    "true_roll_deg", "true_pitch_deg", "true_yaw_deg",
+    "true_p_rad_s", "true_q_rad_s", "true_r_rad_s",
+    "est_qw", "est_qx", "est_qy", "est_qz", "est_p_rad_s", "est_q_rad_s", "est_r_rad_s",
+    "cmd_qw", "cmd_qx", "cmd_qy", "cmd_qz", "cmd_roll_deg", "cmd_pitch_deg", "cmd_yaw_deg",
+    "cmd_p_rad_s", "cmd_q_rad_s", "cmd_r_rad_s",
+    "ref_qw", "ref_qx", "ref_qy", "ref_qz", "ref_roll_deg", "ref_pitch_deg", "ref_yaw_deg",
+    "height_m", "height_est_m", "height_sp_m",
+    "pos_n_m", "pos_e_m", "pos_d_m", "vel_n_m_s", "vel_e_m_s", "vel_d_m_s",
+    "u1", "u2", "u3", "u4",
+    "rotor1_rad_s", "rotor2_rad_s", "rotor3_rad_s", "rotor4_rad_s",
+    "theta1_hat", "theta2_hat", "theta3_hat", "lambda1_hat", "lambda2_hat", "lambda3_hat",
+    "taud1_hat", "taud2_hat", "taud3_hat",
+    "adaptive", "armed", "payload_kg",
+    "e1_rad_s", "e2_rad_s", "e3_rad_s",
+    "tau_c1_N_m", "tau_c2_N_m", "tau_c3_N_m",
+    "tau_ach1_N_m", "tau_ach2_N_m", "tau_ach3_N_m",
+    "saturation",
+    "dist_tx_N_m", "dist_ty_N_m", "dist_tz_N_m",
+)
+
+
+class TelemetryError(RuntimeError):
+    """The logs cannot be joined (missing file, column or common tick)."""
+
+
+def read_log(path: str | Path) -> tuple[list[str], np.ndarray]:
+    """A tick log as (header, float array); a partial last line (killed run) is skipped."""
+    path = Path(path)
+    if not path.is_file():
+        raise TelemetryError(f"{path}: log not found")
+    with open(path, newline="", encoding="ascii") as f:
+        reader = csv.reader(f)
+        try:
+            header = next(reader)
+        except StopIteration:
+            raise TelemetryError(f"{path}: empty log") from None
+        rows = [r for r in reader if len(r) == len(header)]
+    try:
+        data = np.array(rows, dtype=float).reshape(-1, len(header))
+    except ValueError as exc:
+        raise TelemetryError(f"{path}: not numeric: {exc}") from None
+    return header, data
+
+
+def merge_logs(plant_csv: str | Path, vehicle_csv: str | Path, out_csv: str | Path) -> int:
+    """Join the two logs into ``out_csv``; returns the number of rows written."""
+    p_head, p = read_log(plant_csv)
+    v_head, v = read_log(vehicle_csv)
+    for name, head, src in (("plant", p_head, plant_csv), ("vehicle", v_head, vehicle_csv)):
+        need = _FROM_PLANT if name == "plant" else (*_FROM_VEHICLE, "mission_t_us")
+        missing = [c for c in ("t_us", *need) if c not in head]
+        if missing:
+            raise TelemetryError(f"{src}: {name} log lacks columns {missing}")
+    pi = {c: i for i, c in enumerate(p_head)}
+    vi = {c: i for i, c in enumerate(v_head)}
+    v = v[v[:, vi["mission_t_us"]] >= 0]
+    p_t = p[:, pi["t_us"]].astype(np.int64)
+    v_t = v[:, vi["t_us"]].astype(np.int64)
+    common, ip, iv = np.intersect1d(p_t, v_t, assume_unique=True, return_indices=True)
+    if not len(common):
+        raise TelemetryError(
+            f"{plant_csv} and {vehicle_csv} share no tick of flight (plant {len(p_t)} rows, "
+            f"vehicle {len(v_t)} rows from flight start)"
+        )
+    p, v = p[ip], v[iv]
+    cols: dict[str, np.ndarray] = {}
+    cols["t_us"] = common
+    mission_t = v[:, vi["mission_t_us"]].astype(np.int64)
+    cols["t_s"] = mission_t * 1e-6
+    for c in _FROM_PLANT:
+        cols[c] = p[:, pi[c]]
+    for c in _FROM_VEHICLE:
+        cols[c] = v[:, vi[c]]
+    q_true = np.stack([cols[f"true_q{c}"] for c in "wxyz"], -1)
+    euler = euler_zyx_deg(q_true)
+    cols["true_roll_deg"], cols["true_pitch_deg"], cols["true_yaw_deg"] = euler.T
+    cols["height_m"] = -cols["pos_d_m"]
+    ints = {"t_us", "adaptive", "armed", "saturation"}
+    with TickLog(out_csv, TELEMETRY_COLUMNS, flush_every=5000) as log:
+        columns = [cols[c] for c in TELEMETRY_COLUMNS]
+        for i in range(len(common)):
+            log.append(tuple(int(col[i]) if name in ints else float(col[i])
+                             for name, col in zip(TELEMETRY_COLUMNS, columns)))
+    return len(common)
