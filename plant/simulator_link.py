@@ -64,6 +64,7 @@ class PlantRunResult:
     invalid_commands : non-finite motor commands seen (the motor kept its last command).
     link_losses : real-time mode, times the link went silent for ``link_loss_s``.
     counters : the link counters at the end (``LinkCountersSnapshot``).
+    realtime : real-time mode, the pacing statistics (``RealtimeStats``), else None.
     """
 
     ended: str
@@ -75,6 +76,7 @@ class PlantRunResult:
     invalid_commands: int
     link_losses: int
     counters: Any
+    realtime: Any = None
 
     @property
     def real_time_factor(self) -> float:
@@ -228,6 +230,7 @@ class PlantLoop:
             invalid_commands=sim.rotors.invalid_commands,
             link_losses=self.link_losses,
             counters=self.link.counters.snapshot(),
+            realtime=self.realtime_stats,
         )
 
     def close_log(self) -> None:
@@ -432,4 +435,9 @@ def print_summary(result: PlantRunResult, url: str, stream: TextIO = sys.stderr)
         + (f", link lost {result.link_losses} times" if result.link_losses else ""),
         file=stream,
     )
+    rt = result.realtime
+    if rt is not None:
+        print(f"plant: real-time pacing: {rt.ticks} ticks, {rt.late_ticks} late (max "
+              f"{rt.max_lateness_us:.0f} µs), {rt.resyncs} resyncs, wake error p99 "
+              f"{rt.wake_error_p99_us:.0f} µs", file=stream)
     print(result.counters.format(url), file=stream, flush=True)
