@@ -134,6 +134,16 @@ def test_e_modification_pulls_toward_design_values():
     assert all(b < a for a, b in zip(d0, d1))
 
 
+def test_printed_e_modification_pushes_away_from_design_values():
+    # GIVEN the printed (35): Θ̂̇ = −Γ(Φ e − σ|e|(Θ̂ − Θ_D)), at Φ = 0, e ≠ 0
+    theta, theta_d, gamma, sigma, e = 0.9, 0.85, 1.0, 5.0, 0.5
+    # WHEN integrated for 0.1 s
+    for _ in range(100):
+        theta += DT * (-gamma * (0.0 - sigma * e * (theta - theta_d)))
+    # THEN the estimate moves away from Θ_D (the derived form is implemented instead)
+    assert abs(theta - theta_d) > 0.05
+
+
 def test_lambda_hat_stays_positive_definite():
     # GIVEN an adversarial error that drives Λ̂ down hard
     m = _mrac(gamma_ell=50.0)

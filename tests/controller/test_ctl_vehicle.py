@@ -187,3 +187,27 @@ def test_bad_arguments_exit_2_with_a_clear_message(args, words):
     assert proc.returncode == 2
     for w in words:
         assert w in err
+
+
+def _args(*argv: str):
+    import argparse
+
+    from controller import cli
+
+    p = argparse.ArgumentParser()
+    cli.add_arguments(p)
+    return p.parse_args(list(argv))
+
+
+def test_mission_file_feeds_the_vehicle_setup_and_flags_win():
+    # GIVEN the shipped flight test 1 (rough design, controller events) and explicit flags
+    from controller import cli
+
+    setup = cli.build_setup(_args("--mission", "flight-test-1", "--estimator", "truth",
+                                  "--param", "MRAC_KE=40"))
+    # THEN the design, the events and the parameters come from the mission, the flags win
+    assert setup.design.inertia_kg_m2 == (3.9e-3, 3.9e-3, 7.2e-3)
+    assert [type(e).__name__ for e in setup.events] == ["RollPulses", "AdaptationSwitch",
+                                                        "RollPulses"]
+    assert setup.param_overrides["ADAPTIVE"] == 0 and setup.param_overrides["MRAC_KE"] == 40.0
+    assert setup.estimator == "truth" and setup.geometry == "paper"
