@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import actuator, fly
+from plant_helpers import actuator, fly
 
 from plant import frames
 from plant.events import (

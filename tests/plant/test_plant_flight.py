@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import actuator, fly
+from plant_helpers import actuator, fly
 
 from hil_bridge.records import FIELDS_BARO, FIELDS_IMU, FIELDS_MAG
 from plant.params import GEOMETRIES, VehicleParams
