@@ -10,9 +10,11 @@ of (20) compensates log_v being half the angle (paper_errata.md note 4), so (21)
 printed.
 
 ν_h is the pseudo-control hedge of (37) (the part of the commanded angular acceleration the
-actuators did not deliver, in C components). The paper does not hedge the generator; with a
-hedge the error against q_c stops being a fair metric (paper_errata.md note 6), so the flight
-core passes ν_h = 0 unless ATT_TG_HEDGE is set.
+actuators did not deliver, in C components): the state (q_c, ω_c) integrates u_c − ν_h,
+while the ω̇_c handed to the controller as feed-forward is u_c (Johnson & Calise [11]: the
+reference model's unhedged output is the feed-forward). The paper does not hedge the
+generator; with a hedge the error against q_c stops being a fair metric (paper_errata.md
+note 6), so the flight core passes ν_h = 0 unless ATT_TG_HEDGE is set.
 
 Discretization: ω_c by explicit Euler, q_c by the exact exponential of the mean rate over the
 tick (second order). The (·)⁺ is the memoryless (5) or a hysteretic switch.
@@ -85,10 +87,13 @@ class TrajectoryGenerator:
         q_c = self.q_c
         wx, wy, wz = self.omega_c
         ux, uy, uz = self.acceleration(q_r, q_c, (wx, wy, wz))
+        cmd = Command(q_c, (wx, wy, wz), (ux, uy, uz))
+        # the state integrates u_c − ν_h; the feed-forward ω̇_c stays the unhedged u_c
+        # (Johnson & Calise: feeding the hedged acceleration forward would close a loop of
+        # one tick on ω̇_c itself through ν_h)
         ux -= hedge_C[0]
         uy -= hedge_C[1]
         uz -= hedge_C[2]
-        cmd = Command(q_c, (wx, wy, wz), (ux, uy, uz))
         dt = self.dt
         nx, ny, nz = wx + dt * ux, wy + dt * uy, wz + dt * uz
         self.omega_c = (nx, ny, nz)

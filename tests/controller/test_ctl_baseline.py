@@ -249,7 +249,9 @@ def test_full_hedge_freezes_the_command():
     gen.reset(quat.IDENTITY)
     q_r = quat.from_euler_zyx(0.35, 0.0, 0.0)
     u = gen.acceleration(q_r, gen.q_c, gen.omega_c)
-    # WHEN stepped with ν_h = u_c  THEN ω̇_c = 0 and the command does not move
+    # WHEN stepped with ν_h = u_c  THEN the command state does not move, while the
+    # feed-forward handed out is still the unhedged u_c (Johnson & Calise)
     cmd = gen.step(q_r, u)
-    assert cmd.omega_c_dot_rad_s2 == (0.0, 0.0, 0.0)
+    assert cmd.omega_c_dot_rad_s2 == u
+    assert gen.omega_c == (0.0, 0.0, 0.0)
     assert gen.q_c == pytest.approx(quat.IDENTITY, abs=1e-15)

@@ -325,3 +325,37 @@ def test_roll_command_rolls_the_right_way(plant_geo, vehicle_geo, sign):
     # WHEN flown for 0.15 s  THEN with matching profiles the vehicle rolls right (positive
     # roll rate); a mismatched pair rolls the wrong way, which makes the mismatch obvious
     assert sign * f["true_p_rad_s"][100] > 0.5
+
+
+# -- pseudo-control hedging (37) -----------------------------------------------------------
+def _hedge_flight(**params):
+    ev = (RollPulses(100_000, R(20.0), 350_000, 2, 300_000, True),)
+    return _fly("truth", 1.6, 3, ev, ADAPTIVE=1, **params)
+
+
+def test_hedging_keeps_the_adaptation_from_winding_up():
+    # GIVEN design = plant, adaptation on, pulses that saturate the rotors and meet the lag
+    with_pch, without = _hedge_flight(MRAC_PCH=1), _hedge_flight(MRAC_PCH=0)
+    # THEN with τ*_c of (37) in (35)-(36) e stays at ~0 and Λ̂ stays put; fed with the
+    # allocated τ̄_c instead (no motor model) the lag winds the estimates up
+    lam = DesignParams().lambda_D[0]
+    assert np.max(np.abs(with_pch["e1_rad_s"])) < 0.01
+    assert np.max(np.abs(with_pch["lambda1_hat"] / lam - 1.0)) < 0.01
+    assert np.max(np.abs(without["e1_rad_s"])) > 0.5
+    assert np.max(np.abs(without["lambda1_hat"] / lam - 1.0)) > 0.3
+
+
+def test_generator_hedge_follows_what_the_rotors_deliver():
+    # GIVEN a 60° roll step (the rotors saturate and lag)
+    ev = (AttitudeStep(100_000, R(60.0), 0.0, 0.0),)
+    plain = _fly("truth", 0.8, 3, ev)
+    hedged = _fly("truth", 0.8, 3, ev, ATT_TG_HEDGE=1)
+
+    def worst(f):
+        return float(np.max(angle_deg(f.quat("true_"), f.quat("cmd_"))))
+
+    # THEN with the generator hedged too, q_c only asks for what is achieved: the error
+    # to q_c stays small (and stops being a fair metric, errata note 6); unhedged it is large
+    assert worst(hedged) < 2.0
+    assert worst(plain) > 8.0
+    assert hedged["true_roll_deg"][-1] == pytest.approx(60.0, abs=1.0)
