@@ -184,13 +184,23 @@ class _Proc:
     reader: threading.Thread | None = None
 
 
+def _die_with_parent() -> None:
+    """In the child before exec: get SIGKILL when the runner dies (Linux PR_SET_PDEATHSIG),
+    so a runner killed with SIGKILL leaves no plant or vehicle behind."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+
+
 def _start(name: str, argv: list[str], log_path: Path, options: RunOptions,
            echo: Callable[[str], bool] | None = None) -> _Proc:
     log = open(log_path, "w", encoding="utf-8")  # noqa: SIM115 (closed by the reader thread)
     env = dict(os.environ, PYTHONUNBUFFERED="1", MAVLINK20="1")
     popen = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                              stdin=subprocess.DEVNULL, env=env, text=True, bufsize=1,
-                             start_new_session=True)
+                             start_new_session=True, preexec_fn=_die_with_parent)
     proc = _Proc(name, popen, log_path)
 
     def pump() -> None:

@@ -1,0 +1,127 @@
+"""``quadhil demo``: the paper's two flight tests, flown over UDP in lockstep, with a table each.
+
+Flight test 1 (paper Fig. 4, 5): roughly estimated design parameters; roll pulses with the
+baseline alone, then with the adaptive augmentation switched on. Flight test 2 (Fig. 6, 7): an
+80 g eccentric payload; the baseline holds an offset, the adaptation removes it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from missions.metrics import summarize_steps
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", default="runs", metavar="DIR",
+                        help="output folder; each flight goes to DIR/<mission name>")
+    parser.add_argument("--link", choices=("udp", "tcp", "serial", "memory"), default="udp",
+                        help="HIL link (default udp, as DESIGN §8 says)")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def _f(value: Any, fmt: str = "{:.2f}") -> str:
+    return "-" if value is None else fmt.format(value)
+
+
+def _segments(metrics: dict[str, Any]) -> dict[bool, dict[str, Any]]:
+    return {s["adaptive"]: s for s in metrics["tracking"]["segments"]}
+
+
+def _pulse_errors(metrics: dict[str, Any], adaptive: bool) -> tuple[float | None, ...]:
+    sel = [p for p in metrics["pulses"] if p["adaptive"] == adaptive]
+    if not sel:
+        return None, None
+    return (max(p["rms_vs_cmd_deg"] for p in sel), max(p["max_vs_cmd_deg"] for p in sel))
+
+
+def table_flight_test_1(metrics: dict[str, Any]) -> str:
+    rows = [("", "baseline", "adaptive")]
+    seg = _segments(metrics)
+    steps = {a: summarize_steps(metrics["steps"], adaptive=a) for a in (False, True)}
+    pulses = {a: _pulse_errors(metrics, a) for a in (False, True)}
+    rows.append(("roll steps", *(str(steps[a]["steps"]) for a in (False, True))))
+    rows.append(("worst overshoot [%]", *(_f(steps[a]["overshoot_max_pct"], "{:.1f}")
+                                          for a in (False, True))))
+    rows.append(("worst 90 % rise time [s]", *(_f(steps[a]["rise_time_max_s"], "{:.3f}")
+                                              for a in (False, True))))
+    rows.append(("pulse error vs q_c, worst RMS [deg]", *(_f(pulses[a][0]) for a in
+                                                          (False, True))))
+    rows.append(("pulse error vs q_c, worst max [deg]", *(_f(pulses[a][1]) for a in
+                                                          (False, True))))
+    rows.append(("segment error vs q_c, RMS [deg]", *(_f(seg.get(a, {}).get("rms_vs_cmd_deg"))
+                                                      for a in (False, True))))
+    return _render(rows)
+
+
+def table_flight_test_2(metrics: dict[str, Any]) -> str:
+    rows = [("", "baseline", "adaptive")]
+    payload = next((e for e in metrics["payload_events"] if e["action"] == "attach_payload"),
+                   None)
+    switch = next((e for e in metrics["adaptation_events"] if e["enabled"]), None)
+    steps = summarize_steps(metrics["steps"], adaptive=True)
+    pulses = _pulse_errors(metrics, True)
+    rows.append(("roll offset with payload [deg]",
+                 _f(payload and payload["offset_roll_deg"]), "-"))
+    rows.append(("pitch offset with payload [deg]",
+                 _f(payload and payload["offset_pitch_deg"]), "-"))
+    rows.append(("tilt [deg] (baseline: mean; adaptive: steady)",
+                 _f(payload and payload["tilt_deg"]),
+                 _f(switch and switch["steady_tilt_mean_deg"], "{:.3f}")))
+    rows.append(("time until tilt stays < 1 deg [s]", "-",
+                 _f(switch and switch["time_to_tilt_below_1deg_s"], "{:.3f}")))
+    rows.append(("pulses: worst overshoot [%]", "-", _f(steps["overshoot_max_pct"], "{:.1f}")))
+    rows.append(("pulses: worst 90 % rise time [s]", "-",
+                 _f(steps["rise_time_max_s"], "{:.3f}")))
+    rows.append(("pulses: worst RMS / max vs q_c [deg]", "-",
+                 f"{_f(pulses[0])} / {_f(pulses[1])}"))
+    return _render(rows)
+
+
+def _render(rows: list[tuple[str, ...]]) -> str:
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = []
+    for k, row in enumerate(rows):
+        cells = [row[0].ljust(widths[0])] + [c.rjust(w) for c, w in zip(row[1:], widths[1:])]
+        lines.append("  ".join(cells))
+        if k == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+FLIGHTS = (("flight-test-1", table_flight_test_1), ("flight-test-2", table_flight_test_2))
+
+
+def main(args: argparse.Namespace) -> int:
+    from missions.mission_file import MissionError, load_mission
+    from missions.runner import RunError, RunOptions, run_mission
+
+    t0 = time.perf_counter()
+    results = []
+    for name, table in FLIGHTS:
+        try:
+            mission = load_mission(name)
+            options = RunOptions(out_dir=Path(args.out) / name, link=args.link,
+                                 progress=None if args.quiet else sys.stderr)
+            result = run_mission(mission, options)
+        except (MissionError, RunError) as exc:
+            print(f"quadhil demo: {name}: {exc}", file=sys.stderr)
+            return 1
+        results.append((mission, result, table))
+    for mission, result, table in results:
+        rtf = result.metrics.get("real_time_factor")
+        print(f"\n{mission.name}: {mission.description}")
+        link = result.metrics.get("link", args.link)
+        print(f"  {result.metrics['flight_s']:.1f} s of flight over {link}, lockstep, "
+              f"{_f(rtf, '{:.1f}')}x real time")
+        print(table(result.metrics))
+        print("plots:")
+        for path in result.plots:
+            print(f"  {path}")
+    print(f"\ndemo: {len(results)} flights in {time.perf_counter() - t0:.1f} s; outputs in "
+          f"{args.out}/")
+    return 0

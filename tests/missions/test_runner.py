@@ -1,0 +1,184 @@
+"""The runner end to end: vehicle and plant processes, MAVSDK, outputs, repeatability, kills."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from bad_missions import BAD
+
+from missions.mission_file import parse_mission
+from missions.runner import RunOptions, run_mission
+from missions.telemetry import TELEMETRY_COLUMNS
+
+ROOT = Path(__file__).resolve().parents[2]
+
+SHORT = """
+[mission]
+name = "short"
+duration_s = 3.0
+seed = 5
+link = "udp"
+
+[controller]
+att_kq = 280.0
+
+[[event]]
+t_s = 0.5
+action = "roll_pulses"
+amplitude_deg = 15.0
+width_s = 0.3
+count = 2
+gap_s = 0.4
+
+[[event]]
+t_s = 1.8
+action = "attach_payload"
+mass_kg = 0.05
+position_m = [0.1, 0.1, 0.0]
+
+[[event]]
+t_s = 2.0
+action = "adaptation"
+enabled = true
+"""
+
+
+def _run(tmp_path: Path, name: str, text: str = SHORT, **options):
+    mission = parse_mission(text, source=f"{name}.toml")
+    return run_mission(mission, RunOptions(out_dir=tmp_path / name, progress=None, gcs_url=None,
+                                           **options))
+
+
+def test_a_udp_run_writes_every_output_of_design_7(tmp_path):
+    # GIVEN a short mission WHEN the runner flies it over UDP with both processes
+    result = _run(tmp_path, "outputs")
+    out = result.out_dir
+    # THEN telemetry.csv has the listed columns, one row per tick of the 3 s flight
+    header = (out / "telemetry.csv").read_text().splitlines()[0].split(",")
+    assert header == list(TELEMETRY_COLUMNS)
+    assert result.metrics["ticks"] == 3000
+    # AND metrics.json, the plots, the mission as run and a tlog pymavlink reads
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["real_time_factor"] > 0 and len(metrics["steps"]) == 4
+    assert {p.name for p in result.plots} >= {"attitude.png", "roll_closeup.png",
+                                              "adaptive_estimates.png"}
+    again = parse_mission((out / "mission.toml").read_text())
+    assert again.controller["ATT_KQ"] == 280.0
+    assert _tlog_count(out / "flight.tlog", "HIL_SENSOR") >= 3000
+
+
+def _tlog_count(path: Path, msg_type: str) -> int:
+    from pymavlink import mavutil
+
+    mlog = mavutil.mavlink_connection(str(path), dialect="common")
+    n = 0
+    while True:
+        m = mlog.recv_match(blocking=False)
+        if m is None:
+            return n
+        n += m.get_type() == msg_type
+
+
+def test_the_same_lockstep_mission_twice_over_udp_gives_identical_telemetry(tmp_path):
+    # GIVEN one mission and seed WHEN flown twice over UDP (two processes each time)
+    a = _run(tmp_path, "first")
+    b = _run(tmp_path, "second")
+    # THEN the telemetry files are byte-identical
+    assert (a.out_dir / "telemetry.csv").read_bytes() == (b.out_dir / "telemetry.csv").read_bytes()
+
+
+def test_a_tcp_run_flies_the_same_flight_as_udp(tmp_path):
+    # GIVEN the same mission over TCP and over UDP THEN the flights are identical (the link
+    # carries the same bytes; lockstep makes the transport irrelevant)
+    a = _run(tmp_path, "udp", link="udp")
+    b = _run(tmp_path, "tcp", link="tcp")
+    assert (a.out_dir / "telemetry.csv").read_bytes() == (b.out_dir / "telemetry.csv").read_bytes()
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            ppid = int(stat.rsplit(")", 1)[1].split()[1])
+            if ppid == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def test_a_run_killed_with_sigkill_leaves_a_readable_tlog_and_no_processes(tmp_path):
+    # GIVEN a 30 s mission flown by `quadhil run` over UDP
+    mission = tmp_path / "long.toml"
+    mission.write_text(SHORT.replace("duration_s = 3.0", "duration_s = 30.0"))
+    out = tmp_path / "killed"
+    runner = subprocess.Popen(
+        [sys.executable, "-m", "missions.cli", "run", str(mission), "--out", str(out),
+         "--quiet", "--gcs", ""], cwd=ROOT, stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        tlog = out / "flight.tlog"
+        while not (tlog.exists() and tlog.stat().st_size > 200_000):
+            assert runner.poll() is None, "the runner ended before it could be killed"
+            assert time.monotonic() < deadline, "no tlog growing within 60 s"
+            time.sleep(0.05)
+        children = _children(runner.pid)
+        assert children, "the runner has no plant / vehicle processes"
+        # WHEN the runner is killed with SIGKILL part-way
+        runner.send_signal(signal.SIGKILL)
+        runner.wait(10)
+        # THEN its plant and vehicle die with it
+        deadline = time.monotonic() + 10
+        while any(Path(f"/proc/{c}").exists() and "Z" not in
+                  Path(f"/proc/{c}/stat").read_text().split()[2] for c in children):
+            assert time.monotonic() < deadline, "plant / vehicle survived the runner"
+            time.sleep(0.05)
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+    # AND pymavlink reads the tlog up to its last full frame
+    n = _tlog_count(tlog, "HIL_SENSOR")
+    assert n > 1000
+    size = tlog.stat().st_size
+    assert size > 0 and os.path.getsize(tlog) == size
+
+
+def test_an_invalid_mission_fails_before_any_process_starts(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[mission]\nduration_s = 5.0\nlink = \"pigeon\"\n")
+    out = tmp_path / "never"
+    t0 = time.monotonic()
+    proc = subprocess.run(
+        [sys.executable, "-m", "missions.cli", "run", str(bad), "--out", str(out)],
+        cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "bad.toml" in proc.stderr and "link" in proc.stderr and "'pigeon'" in proc.stderr
+    assert not out.exists(), "outputs were started for an invalid mission"
+    assert time.monotonic() - t0 < 20
+
+
+@pytest.mark.parametrize("kind", sorted(BAD))
+def test_quadhil_run_refuses_each_kind_of_invalid_mission(tmp_path, capsys, kind):
+    from missions.cli import main
+
+    text, words = BAD[kind]
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    out = tmp_path / "never"
+    # WHEN `quadhil run bad.toml --out DIR` THEN exit 2 naming the mistake, and nothing started
+    assert main(["run", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert str(bad) in err
+    for word in words:
+        assert word in err, f"{kind}: {word!r} not in {err!r}"
+    assert not out.exists()
