@@ -322,7 +322,8 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
             argv = [*cli, "plant", "--hil", plant_url, "--mission",
                     str(out / "mission.toml"), "--log", str(out / "plant.csv"),
                     "--tlog", str(out / "flight.tlog"), "--mode", mission.mode,
-                    "--policy", mission.policy, "--boot-timeout-s", str(PLANT_BOOT_TIMEOUT_S)]
+                    "--policy", mission.policy, "--boot-timeout-s", str(PLANT_BOOT_TIMEOUT_S),
+                    "--summary-json", str(out / "plant_summary.json")]
             t0 = time.perf_counter()
             plant = _start("plant", argv, out / "plant.log", options,
                            echo=lambda line: line.startswith("plant: t"))
@@ -340,10 +341,14 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
             if vehicle is not None and vehicle.popen.poll() is not None:
                 raise RunError(f"{mission.name}: the vehicle exited early (status "
                                f"{vehicle.popen.returncode})\n{_tail(vehicle)}")
+            summary = json.loads((out / "plant_summary.json").read_text(encoding="utf-8"))
             return {
-                "link": mission.link, "mode": mission.mode, "plant_wall_s": wall,
-                "plant_summary": [ln for ln in plant.lines if ln.startswith("plant: ended")],
-                "link_counters_text": _counter_lines(plant.lines),
+                "link": mission.link, "mode": mission.mode, "plant_process_wall_s": wall,
+                "flight_wall_s": summary["wall_time_s"],
+                "real_time_factor": summary["real_time_factor"],
+                "plant_ticks": summary["ticks"], "boot_ticks": summary["boot_ticks"],
+                "link_counters": {"plant": summary["counters"]},
+                "realtime": summary["realtime"],
             }
         except DriverError as exc:
             tail = f"\n{_tail(vehicle)}" if vehicle else ""
@@ -355,17 +360,6 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
             rc_vehicle = _stop(vehicle)
             if vehicle is not None and rc_vehicle not in (0, None, -signal.SIGTERM):
                 _say(options, f"run: vehicle exited with status {rc_vehicle}\n{_tail(vehicle)}")
-
-
-def _counter_lines(lines: list[str]) -> list[str]:
-    out, on = [], False
-    for line in lines:
-        if line.startswith("plant: ended"):
-            on = True
-            continue
-        if on:
-            out.append(line)
-    return out
 
 
 def _follow_running_plant(mission: Mission, driver: Any, options: RunOptions) -> dict[str, Any]:
@@ -390,9 +384,6 @@ def _outputs(mission: Mission, out: Path, extra: dict[str, Any], wall_s: float,
     tel = Telemetry.from_csv(telemetry_csv)
     flight_s = float(tel.t_s[-1]) if rows else 0.0
     extra = dict(extra, run_wall_s=wall_s, rows=rows)
-    wall_key = "flight_wall_s" if "flight_wall_s" in extra else "plant_wall_s"
-    if extra.get("real_time_factor") is None and extra.get(wall_key):
-        extra["real_time_factor"] = flight_s / extra[wall_key]
     metrics = compute_metrics(tel, mission, extra=extra)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
     plots = write_plots(tel, mission, out / "plots")

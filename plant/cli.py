@@ -70,6 +70,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "--geometry px4_quad_x --start ground")
     p.add_argument("--gui", action="store_true", help="show the PyBullet GUI (needs a display)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--summary-json", default=None, metavar="FILE",
+                   help="write how the run ended, its times and the link counters as JSON")
 
 
 def build_setup(args: argparse.Namespace):
@@ -104,7 +106,7 @@ def main(args: argparse.Namespace) -> int:
     from hil_bridge.lockstep import LockstepTimeout
     from hil_bridge.transport import open_transport, parse_url
     from plant.simulator import Simulator
-    from plant.simulator_link import PlantLoop, PlantRunError, print_summary
+    from plant.simulator_link import PlantLoop, PlantRunError, print_summary, write_summary_json
     from plant.world import WorldError
 
     for name in ("reply_timeout_s", "hold_timeout_s", "boot_timeout_s", "link_loss_s"):
@@ -173,6 +175,8 @@ def main(args: argparse.Namespace) -> int:
             )
         result = loop.run()
         print_summary(result, url)
+        if args.summary_json:
+            write_summary_json(result, args.summary_json)
         status = 0
     except (LockstepTimeout, PlantRunError, WorldError) as exc:
         print(f"quadhil plant: {exc}", file=sys.stderr)

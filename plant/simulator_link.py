@@ -441,3 +441,31 @@ def print_summary(result: PlantRunResult, url: str, stream: TextIO = sys.stderr)
               f"{rt.max_lateness_us:.0f} µs), {rt.resyncs} resyncs, wake error p99 "
               f"{rt.wake_error_p99_us:.0f} µs", file=stream)
     print(result.counters.format(url), file=stream, flush=True)
+
+
+def write_summary_json(result: PlantRunResult, path: str | os.PathLike) -> None:
+    """The run's end as JSON: how it ended, ticks, times, real-time factor, link counters and
+    (real time) the pacing statistics; NaN becomes null."""
+    import dataclasses
+    import json
+    import math
+
+    def clean(value: Any) -> Any:
+        if isinstance(value, float):
+            return value if math.isfinite(value) else None
+        if isinstance(value, dict):
+            return {k: clean(v) for k, v in value.items()}
+        return value
+
+    doc = {
+        "ended": result.ended, "ticks": result.ticks, "boot_ticks": result.boot_ticks,
+        "flight_ticks": result.flight_ticks, "sim_time_s": result.sim_time_s,
+        "wall_time_s": result.wall_time_s, "real_time_factor": result.real_time_factor,
+        "invalid_commands": result.invalid_commands, "link_losses": result.link_losses,
+        "counters": result.counters.as_dict(),
+        "realtime": dataclasses.asdict(result.realtime) if result.realtime is not None
+        else None,
+    }
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump(clean(doc), f, indent=2)
+        f.write("\n")

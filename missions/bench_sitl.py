@@ -1,0 +1,168 @@
+"""The whole loop's speed (issue 6): full SITL over UDP against a bare ping-pong, the same
+flight in memory, real-time pacing, and the memory of each process.
+
+* ``sitl_udp_us`` / ``sitl_udp_rtf``: the plant and the vehicle as two processes, lockstep at
+  1 kHz over UDP, the complete controller (filter, generator, baseline + MRAC, allocation, PCH,
+  height hold, sequencer) flying roll pulses for ``flight_s``; µs per tick from the plant's own
+  wall clock (boot excluded). ``sitl_udp_ratio`` divides it by ``pingpong_udp_unpinned_us``,
+  a bare UDP ping-pong of the same frame sizes (74 bytes down, 93 up) between two processes,
+  measured in this run and, like the SITL pair, placed by the OS scheduler.
+* ``sitl_memory_rtf``: the same flight, plant and flight core in this process over the
+  in-memory link (the same MAVLink bytes).
+* ``realtime_*``: the plant pacing itself on the wall clock at 1 kHz for ``realtime_s``
+  against the vehicle process: share of ticks whose reply came before the next tick was due,
+  round-trip latency p50 / p99 / max.
+* ``peak_rss_*_mb``: peak resident memory of the plant and vehicle processes of the SITL
+  flight (``getrusage`` of each finished child); ``peak_rss_mb`` is the larger.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from missions.runner import free_port
+
+
+def _mission_text(flight_s: float, *, realtime: bool = False) -> str:
+    events = []
+    t = 1.0
+    while t + 1.5 < flight_s:
+        events.append(
+            f"[[event]]\nt_s = {t}\naction = \"roll_pulses\"\namplitude_deg = 20.0\n"
+            "width_s = 0.35\ncount = 2\ngap_s = 0.35\nalternate = true\n"
+        )
+        t += 3.0
+    return (
+        f"[mission]\nname = \"bench\"\nduration_s = {flight_s}\nseed = 9\n"
+        f"mode = \"{'realtime' if realtime else 'lockstep'}\"\nlink = \"udp\"\n\n"
+        "[[event]]\nt_s = 0.5\naction = \"adaptation\"\nenabled = true\n\n" + "\n".join(events)
+    )
+
+
+def _wait_child(proc: subprocess.Popen, timeout_s: float) -> tuple[int, float]:
+    """Wait for a child; returns (exit status, peak RSS [MB]) from its rusage."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+        if pid:
+            proc.returncode = os.waitstatus_to_exitcode(status)
+            return proc.returncode, usage.ru_maxrss / 1024.0
+        if time.monotonic() > deadline:
+            proc.kill()
+            raise RuntimeError(f"bench: {proc.args[3]} did not finish within {timeout_s:g} s")
+        time.sleep(0.01)
+
+
+def _fly_two_processes(mission_path: Path, folder: Path, realtime: bool, timeout_s: float
+                       ) -> dict:
+    port = free_port()
+    cli = [sys.executable, "-m", "missions.cli"]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    vehicle = subprocess.Popen(
+        [*cli, "vehicle", "--hil", f"udpout:127.0.0.1:{port}", "--mission", str(mission_path),
+         "--arm", "--max-wall-s", str(timeout_s)],
+        stdout=subprocess.DEVNULL, stderr=open(folder / "vehicle.log", "w"), env=env)  # noqa: SIM115
+    plant = None
+    try:
+        argv = [*cli, "plant", "--hil", f"udpin:127.0.0.1:{port}", "--mission",
+                str(mission_path), "--quiet", "--summary-json", str(folder / "summary.json")]
+        if realtime:
+            argv += ["--mode", "realtime"]
+        plant = subprocess.Popen(argv, stdout=subprocess.DEVNULL,
+                                 stderr=open(folder / "plant.log", "w"), env=env)  # noqa: SIM115
+        rc, plant_rss = _wait_child(plant, timeout_s)
+        if rc != 0:
+            raise RuntimeError(f"bench: the plant exited with {rc}: "
+                               f"{(folder / 'plant.log').read_text()[-800:]}")
+        vehicle.send_signal(signal.SIGTERM)
+        _, vehicle_rss = _wait_child(vehicle, 10.0)
+    finally:
+        for p in (plant, vehicle):
+            if p is not None and p.returncode is None:
+                p.kill()
+                p.wait()
+    summary = json.loads((folder / "summary.json").read_text())
+    summary["plant_rss_mb"] = plant_rss
+    summary["vehicle_rss_mb"] = vehicle_rss
+    return summary
+
+
+def _fly_memory(text: str) -> float:
+    from controller.flight_core import FlightCore
+    from hil_bridge.records import ActuatorFrame
+    from missions.mission_file import parse_mission
+    from plant.simulator_link import run_memory
+
+    mission = parse_mission(text, source="bench.toml")
+    core = FlightCore(mission.vehicle_setup(), frame_type=ActuatorFrame)
+    core.arm()
+    step, set_gps, log_row = core.step, core.set_gps, core.log_row
+    rows = []  # the vehicle's tick log, kept in memory as a run keeps it in its buffer
+    append = rows.append
+
+    def answer(sensor, truth, gps):
+        if gps is not None:
+            set_gps(gps)
+        act = step(sensor, truth)
+        append(log_row())
+        return act
+
+    with tempfile.TemporaryDirectory() as tmp:
+        res = run_memory(mission.plant_setup(), answer, log_path=Path(tmp) / "plant.csv",
+                         tlog_path=Path(tmp) / "flight.tlog")
+    return res.real_time_factor
+
+
+def run(quick: bool = False) -> dict[str, float]:
+    from hil_bridge.bench import two_process_figures
+
+    flight_s = 10.0 if quick else 60.0
+    realtime_s = 5.0 if quick else 20.0
+    figures: dict[str, float] = {}
+    pp = two_process_figures("udp", 2000 if quick else 5000, 3 if quick else 5, (None, None))
+    figures["pingpong_udp_unpinned_us"] = pp["pingpong_udp_us"]
+    with tempfile.TemporaryDirectory(prefix="quadhil-bench-") as tmp:
+        folder = Path(tmp)
+        lockstep = folder / "lockstep.toml"
+        lockstep.write_text(_mission_text(flight_s))
+        s = _fly_two_processes(lockstep, folder, False, 60.0 + 10.0 * flight_s)
+        tick_us = s["wall_time_s"] / s["ticks"] * 1e6
+        figures["sitl_udp_us"] = tick_us
+        figures["sitl_udp_rtf"] = s["real_time_factor"]
+        figures["sitl_udp_ratio"] = tick_us / figures["pingpong_udp_unpinned_us"]
+        figures["sitl_udp_rtt_p50_us"] = s["counters"]["latency_p50_us"]
+        figures["sitl_udp_rtt_p99_us"] = s["counters"]["latency_p99_us"]
+        figures["peak_rss_plant_mb"] = s["plant_rss_mb"]
+        figures["peak_rss_vehicle_mb"] = s["vehicle_rss_mb"]
+        figures["peak_rss_mb"] = max(s["plant_rss_mb"], s["vehicle_rss_mb"])
+        figures["sitl_memory_rtf"] = _fly_memory(_mission_text(flight_s))
+
+        rt = folder / "realtime.toml"
+        rt.write_text(_mission_text(realtime_s, realtime=True))
+        r = _fly_two_processes(rt, folder, True, 60.0 + 3.0 * realtime_s)
+        c = r["counters"]
+        ticks = max(1, c["ticks_sent"])
+        on_time = ticks - c["late_replies"] - c["missing_replies"]
+        figures["realtime_ticks"] = float(ticks)
+        figures["realtime_on_time_pct"] = 100.0 * on_time / ticks
+        figures["realtime_late_ticks"] = float(c["late_replies"])
+        figures["realtime_missing_ticks"] = float(c["missing_replies"])
+        figures["realtime_p50_ms"] = c["latency_p50_us"] / 1000.0
+        figures["realtime_p99_ms"] = c["latency_p99_us"] / 1000.0
+        figures["realtime_max_ms"] = c["latency_max_us"] / 1000.0
+        if r.get("realtime"):
+            figures["realtime_pacer_late_ticks"] = float(r["realtime"]["late_ticks"])
+            figures["realtime_wake_error_p99_us"] = float(r["realtime"]["wake_error_p99_us"])
+    return figures
+
+
+if __name__ == "__main__":
+    for key, value in run(quick="--quick" in sys.argv).items():
+        print(f"{key:<28} {value:10.3f}")
