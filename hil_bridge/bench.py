@@ -18,6 +18,7 @@ Every peer process is stopped (terminate, then kill) whatever happens.
 from __future__ import annotations
 
 import contextlib
+import os
 import socket
 import statistics
 import subprocess
@@ -51,26 +52,52 @@ def _per_call_us(fn, n: int) -> float:
     return best
 
 
+class _Replay:
+    """A transport stub that hands out the same datagram on every read."""
+
+    is_datagram = True
+    url = "bench:replay"
+    peer = "bench"
+    generation = 1
+
+    def __init__(self, frame: bytes):
+        self.frame = frame
+
+    def recv(self, timeout_s: float) -> bytes:
+        return self.frame
+
+    def send(self, data: bytes) -> bool:
+        return True
+
+    def close(self) -> None:
+        pass
+
+
 def codec_figures(n: int) -> dict[str, float]:
+    """Encode: record -> frame. Decode: the link's receive path for one datagram (checksum,
+    peer and sequence checks, record). Beside pymavlink's ``pack`` and ``parse_buffer``."""
     from pymavlink.dialects.v20 import common as mavlink
 
-    from hil_bridge.codec import Encoder, decode_hil
-    from hil_bridge.counters import LinkCounters
-    from hil_bridge.framing import FrameParser
+    from hil_bridge.codec import Encoder
 
     enc = Encoder(1, 200)
     s = _sensor(1000)
     a = ActuatorFrame(1000, _CONTROLS, 129, 1)
     fs = enc.sensor(s)
     fa = enc.actuator(a)
-    parser = FrameParser(LinkCounters())
+    rx_s = MavLink(_Replay(fs), 1, 1)
+    rx_a = MavLink(_Replay(fa), 1, 200)
+    for rx in (rx_s, rx_a):
+        got = rx.recv(0.0)
+        if len(got) != 1 or got[0].t_us != 1000:
+            raise RuntimeError(f"bench: {rx.transport.frame[:10].hex()}... did not decode: {got}")
     mav = mavlink.MAVLink(None, 1, 200)
     msg = mav.decode(bytearray(fs))
     return {
         "bridge_encode_sensor_us": _per_call_us(lambda: enc.sensor(s), n),
-        "bridge_decode_sensor_us": _per_call_us(lambda: decode_hil(parser.feed(fs, True)[0]), n),
+        "bridge_decode_sensor_us": _per_call_us(lambda: rx_s.recv(0.0), n),
         "bridge_encode_actuator_us": _per_call_us(lambda: enc.actuator(a), n),
-        "bridge_decode_actuator_us": _per_call_us(lambda: decode_hil(parser.feed(fa, True)[0]), n),
+        "bridge_decode_actuator_us": _per_call_us(lambda: rx_a.recv(0.0), n),
         "pymavlink_pack_sensor_us": _per_call_us(lambda: msg.pack(mav), max(1, n // 5)),
         "pymavlink_parse_sensor_us": _per_call_us(lambda: mav.parse_buffer(fs), max(1, n // 5)),
     }
@@ -96,13 +123,15 @@ def memory_exchange_us(n: int) -> float:
 
 
 @contextlib.contextmanager
-def _peer(args: list[str]) -> Iterator[subprocess.Popen]:
+def _peer(args: list[str], cpu: int | None = None) -> Iterator[subprocess.Popen]:
     proc = subprocess.Popen(
         [sys.executable, "-m", "hil_bridge.peer", *args],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
     )
     try:
+        if cpu is not None:
+            os.sched_setaffinity(proc.pid, {cpu})
         yield proc
     finally:
         proc.terminate()
@@ -111,6 +140,22 @@ def _peer(args: list[str]) -> Iterator[subprocess.Popen]:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(timeout=3)
+        if proc.stderr is not None:
+            proc.stderr.close()
+
+
+@contextlib.contextmanager
+def _pinned(cpu: int | None) -> Iterator[None]:
+    """Run this process on one CPU for the block (restored after)."""
+    if cpu is None:
+        yield
+        return
+    old = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {cpu})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, old)
 
 
 class _Pingpong:
@@ -192,18 +237,24 @@ class _Bridge:
         self.link.close()
 
 
-def two_process_figures(kind: str, ticks: int, rounds: int) -> dict[str, float]:
-    """Interleaved blocks of bridge and bare ping-pong round trips over ``kind`` (udp/tcp)."""
+def two_process_figures(
+    kind: str, ticks: int, rounds: int, cpus: tuple[int | None, int | None] = (None, None)
+) -> dict[str, float]:
+    """Interleaved blocks of bridge and bare ping-pong round trips over ``kind`` (udp/tcp),
+    this process on ``cpus[0]`` and the peers on ``cpus[1]`` (None: wherever the OS puts
+    them). Keys ``bridge_<kind>_us``, ``pingpong_<kind>_us``, ``bridge_<kind>_ratio``."""
     bridge = _Bridge(kind)
     pp = _Pingpong(kind)
     client = "udpout" if kind == "udp" else "tcp"
     total = ticks * (rounds + 1)
+    me, them = cpus
     try:
         with (
+            _pinned(me),
             _peer(["controller", "--url", f"{client}:127.0.0.1:{bridge.port}",
-                   "--idle-timeout-s", "10"]),
+                   "--idle-timeout-s", "10"], them),
             _peer(["echo", "--url", f"{client}:127.0.0.1:{pp.port}", "--idle-timeout-s", "10",
-                   "--ticks", str(total)]),
+                   "--ticks", str(total)], them),
         ):  # fmt: skip
             bridge.boot(timeout_s=15.0)
             pp.accept(timeout_s=15.0)
@@ -228,14 +279,35 @@ def two_process_figures(kind: str, ticks: int, rounds: int) -> dict[str, float]:
         pp.close()
 
 
+def _cpus() -> list[int]:
+    try:
+        return sorted(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - platforms without affinity
+        return []
+
+
 def run(quick: bool = False) -> dict[str, float]:
-    """Every bridge figure (see the module docstring); ``quick`` runs fewer ticks."""
+    """Every bridge figure (see the module docstring); ``quick`` runs fewer ticks.
+
+    The two-process figures are measured with both processes pinned to one CPU (the
+    headline keys: the bridge and the bare ping-pong then run under the same scheduling,
+    so the ratio is what the bridge adds), and, with two CPUs or more, on two CPUs
+    (``*_split_*`` keys: the usual deployment, where the wake-up of an idle CPU is part of
+    every round trip). Left to itself the scheduler often places the two workloads
+    differently, which would compare a same-CPU ping-pong with a cross-CPU bridge.
+    """
     n = 2000 if quick else 20000
     figures = codec_figures(n)
     figures["bridge_memory_us"] = memory_exchange_us(n)
     ticks, rounds = (1000, 3) if quick else (4000, 7)
-    figures.update(two_process_figures("udp", ticks, rounds))
-    figures.update(two_process_figures("tcp", ticks, rounds))
+    cpus = _cpus()
+    same = (cpus[0], cpus[0]) if cpus else (None, None)
+    for kind in ("udp", "tcp"):
+        figures.update(two_process_figures(kind, ticks, rounds, same))
+    if len(cpus) >= 2:
+        for kind in ("udp", "tcp"):
+            split = two_process_figures(kind, ticks, rounds, (cpus[0], cpus[1]))
+            figures.update({k.replace(f"_{kind}_", f"_{kind}_split_"): v for k, v in split.items()})
     return figures
 
 

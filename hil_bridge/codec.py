@@ -481,10 +481,29 @@ class Encoder:
         return signer.sign(b"\xfd" + core + _CRC.pack(crc_x25(core + extra)))
 
     def sensor(self, r: SensorFrame) -> bytes:
-        return self.frame(MSG_ID_HIL_SENSOR, _X_SENSOR, pack_sensor(r))
+        a = r.accel_B_m_s2
+        g = r.gyro_B_rad_s
+        m = r.mag_B_gauss
+        try:
+            p = _SENSOR.pack(
+                r.t_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2],
+                r.abs_pressure_hPa, r.diff_pressure_hPa, r.pressure_alt_m, r.temperature_degC,
+                r.fields_updated, r.sensor_id,
+            )  # fmt: skip
+        except (struct.error, OverflowError, TypeError, IndexError):
+            p = pack_sensor(r)  # raises EncodeError naming the record
+        return self.frame(MSG_ID_HIL_SENSOR, _X_SENSOR, p)
 
     def actuator(self, r: ActuatorFrame) -> bytes:
-        return self.frame(MSG_ID_HIL_ACTUATOR_CONTROLS, _X_ACTUATOR, pack_actuator(r))
+        c = r.controls
+        if len(c) == N_CONTROLS:
+            try:
+                p = _ACTUATOR.pack(r.t_us, r.flags, *c, r.mode)
+            except (struct.error, OverflowError, TypeError):
+                p = pack_actuator(r)  # raises EncodeError naming the record
+        else:
+            p = pack_actuator(r)
+        return self.frame(MSG_ID_HIL_ACTUATOR_CONTROLS, _X_ACTUATOR, p)
 
     def gps(self, r: GpsFrame) -> bytes:
         return self.frame(MSG_ID_HIL_GPS, _X_GPS, pack_gps(r))
@@ -494,7 +513,7 @@ class Encoder:
 
     def message(self, msg: mavlink.MAVLink_message) -> bytes:
         """Frame a pymavlink message of the common dialect (payload packed by pymavlink)."""
-        msgid = msg.id
+        msgid = msg.get_msgId()  # not msg.id: a field "id" (HIL_SENSOR, STATUSTEXT) hides it
         extra = CRC_EXTRA.get(msgid)
         if extra is None:
             raise EncodeError(f"message id {msgid} ({msg.get_type()}) is not in the common dialect")

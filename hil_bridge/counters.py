@@ -63,6 +63,9 @@ class LatencyHistogram:
         self.count += other.count
         self.sum_ns += other.sum_ns
 
+    def percentiles_us(self, ps: tuple[float, ...]) -> tuple[float, ...]:
+        return tuple(self.percentile_us(p) for p in ps)
+
     def percentile_us(self, p: float) -> float:
         """Nearest-rank percentile ``p`` in [0, 100] [µs] (bucket's lower edge; NaN if empty)."""
         if not 0.0 <= p <= 100.0:

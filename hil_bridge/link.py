@@ -20,6 +20,7 @@ link goes up, so the lockstep ends can reset too.
 from __future__ import annotations
 
 import os
+import struct
 from collections.abc import Iterable
 from typing import Any
 
@@ -32,10 +33,11 @@ from hil_bridge.signing import Signer, SigningConfig, SigningState, Verifier
 from hil_bridge.tlog import TlogWriter
 
 _FAST = FAST_DECODERS
+_FASTX = {i: (CRC_EXTRA[i], FAST_DECODERS[i]) for i in FAST_DECODERS}  # id (< 65536) -> spec
+_HDR10 = struct.Struct("<BBBBBBBHB")
+_U16 = struct.Struct("<H")
 _INVALID = INVALID
 _crc = crc_x25
-# crc_extra by the low byte of the id: the fast path only sees the four HIL ids (< 256)
-_EXTRA = {i: CRC_EXTRA[i] for i in FAST_DECODERS}
 
 
 class MavLink:
@@ -46,6 +48,7 @@ class MavLink:
     signing : None, a ``SigningConfig``, or a key (32 bytes, 64 hex digits, or a key file).
     tlog_path : write every frame of the link, both directions, to this ``.tlog``.
     peer_system_id : accept only this system id; None locks onto the first one heard.
+    tlog_flush_frames, tlog_flush_interval_s : how often the tlog reaches the file.
     """
 
     def __init__(
@@ -58,6 +61,7 @@ class MavLink:
         *,
         peer_system_id: int | None = None,
         tlog_flush_frames: int = 64,
+        tlog_flush_interval_s: float = 0.1,
     ):
         self.transport = transport
         self.counters = LinkCounters(transport)
@@ -76,7 +80,13 @@ class MavLink:
         self._parser = FrameParser(self.counters)
         self._pbuf = self._parser._buf  # read-only peek: is a partial frame buffered?
         self._unsigned_fast = self._verifier is None
-        self._tlog = TlogWriter(tlog_path, flush_frames=tlog_flush_frames) if tlog_path else None
+        self._tlog = (
+            TlogWriter(
+                tlog_path, flush_frames=tlog_flush_frames, flush_interval_s=tlog_flush_interval_s
+            )
+            if tlog_path
+            else None
+        )
         self._mav = mavlink.MAVLink(None, system_id, component_id)
         if peer_system_id is not None and not 0 <= peer_system_id <= 255:
             raise ValueError(f"peer_system_id must be 0..255, got {peer_system_id}")
@@ -168,20 +178,34 @@ class MavLink:
         n = len(data)
         c.bytes_in += n
         # Fast path: one whole unsigned HIL frame and nothing buffered (the lockstep case).
-        if (
-            n >= 12
-            and data[0] == 0xFD
-            and data[2] == 0
-            and data[1] + 12 == n
-            and self._unsigned_fast
-            and not self._pbuf
-        ):
-            dec = _FAST.get(data[7] | data[8] << 8 | data[9] << 16)
-            if dec is not None:
-                e = n - 2
-                if _crc(data[1:e] + _EXTRA[data[7]]) == (data[e] | data[e + 1] << 8):
-                    item = self._admit(data, dec)
-                    return [] if item is None else [item]
+        if n >= 12 and self._unsigned_fast and not self._pbuf:
+            magic, ln, flags, _, seq, sysid, compid, mid, mid_hi = _HDR10.unpack_from(data)
+            if magic == 0xFD and flags == 0 and ln + 12 == n and not mid_hi:
+                spec = _FASTX.get(mid)
+                if spec is not None and _crc(data[1 : n - 2] + spec[0]) == _U16.unpack_from(
+                    data, n - 2
+                )[0]:
+                    if self._tlog is not None:
+                        self._tlog.write(data)
+                    peer = self.peer_system_id
+                    if peer is None:
+                        self.peer_system_id = sysid
+                    elif sysid != peer:
+                        c.foreign_sysid += 1
+                        return []
+                    key = sysid << 8 | compid
+                    last = self._seq.get(key)
+                    if last is not None:
+                        gap = (seq - last - 1) & 0xFF
+                        if gap < 128:
+                            c.seq_lost += gap
+                    self._seq[key] = seq
+                    c.frames_in += 1
+                    item = spec[1](data)
+                    if item is _INVALID:
+                        c.invalid_values += 1
+                        return []
+                    return [item]
         frames = self._parser.feed(data, self._datagram)
         if not frames:
             return []

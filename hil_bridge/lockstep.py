@@ -120,7 +120,13 @@ class SimulatorEnd:
             self.t_us = t
             self._answered = False
             self._c.ticks_sent += 1
-        ok = self.link.send_many((*extras, sensor)) if extras else self.link.send(sensor)
+        link = self.link
+        if extras:
+            ok = link.send_many((*extras, sensor))
+        elif type(sensor) is SensorFrame:
+            ok = link.send_frame(link.encoder.sensor(sensor))
+        else:
+            ok = link.send(sensor)
         self._sent_ns = _perf_ns()
         return ok
 
@@ -167,12 +173,23 @@ class SimulatorEnd:
         has not come (or was already returned). Everything already received is looked at,
         even with ``timeout_s`` 0."""
         link = self.link
-        end = _perf_ns() + int(timeout_s * 1e9) if timeout_s > 0 else 0
+        start = _perf_ns()
+        items = self._take(timeout_s) if self._backlog else link.recv(timeout_s)
+        if len(items) == 1 and not self._answered:  # the lockstep case: one reply
+            a = items[0]
+            if type(a) is ActuatorFrame:
+                t = self.t_us
+                if a.t_us == t or (self._lenient and t is not None and a.t_us >= t):
+                    c = self._c
+                    c.latency.record_ns(_perf_ns() - self._sent_ns)
+                    c.replies += 1
+                    self._answered = True
+                    self.last_command = a
+                    return a
+        end = start + int(timeout_s * 1e9) if timeout_s > 0 else 0
         wait = timeout_s
         spins = 0
-        backlog = self._backlog
         while True:
-            items = self._take(wait) if backlog else link.recv(wait)
             if items:
                 r = self._sort(items, False)
                 if r is not None:
@@ -182,13 +199,13 @@ class SimulatorEnd:
                 if (end and _perf_ns() >= end) or (not end and spins > _MAX_DRAIN):
                     return None
                 wait = 0.0
-                continue
-            if not end:
-                return None
-            left = (end - _perf_ns()) / 1e9
-            if left <= 0:
-                return None
-            wait = left
+            else:
+                if not end:
+                    return None
+                wait = (end - _perf_ns()) / 1e9
+                if wait <= 0:
+                    return None
+            items = self._take(wait) if self._backlog else link.recv(wait)
 
     def wait_reply(self) -> ActuatorFrame:
         """The reply to the current tick, per policy (see the module docstring)."""
@@ -356,6 +373,28 @@ class ControllerEnd:
                 "not been answered (answer every sensor frame exactly once)"
             )
         pending = self._pending
+        if not pending and self.sensor_flowing:
+            # the lockstep case: one new id-0 sensor frame in one read
+            link = self.link
+            start = _perf_ns()
+            items = link.recv(timeout_s)
+            if link.generation != self._gen:
+                self._new_peer()
+            elif len(items) == 1:
+                s = items[0]
+                if (
+                    type(s) is SensorFrame
+                    and s.sensor_id == 0
+                    and not s.fields_updated & FIELDS_RESET
+                    and (self.last_t_us is None or s.t_us > self.last_t_us)
+                ):
+                    self.last_t_us = s.t_us
+                    self.current = s
+                    return s
+            if items:
+                self._sort(items)
+            # what is left of the timeout for the general loop below
+            timeout_s = max(0.0, timeout_s - (_perf_ns() - start) / 1e9) if link.had_data else 0.0
         if not pending:
             link = self.link
             end = _perf_ns() + int(timeout_s * 1e9) if timeout_s > 0 else 0
@@ -411,4 +450,7 @@ class ControllerEnd:
             )
         self.current = None
         self._c.sensors_answered += 1
-        return self.link.send(act)
+        link = self.link
+        if type(act) is ActuatorFrame:
+            return link.send_frame(link.encoder.actuator(act))
+        return link.send(act)

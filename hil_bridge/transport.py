@@ -11,7 +11,9 @@ UDP, memory); ``peer`` (the address served, or None); ``generation`` (increments
 a new peer is served, so the link above resets its parser and its peer lock);
 ``peer_connects``, ``peer_losses``, ``foreign_peer`` (datagrams from another address, or
 connections refused while a peer is served) and ``dropped``; ``on_peer_lost`` and
-``on_peer_connected``, optional callbacks taking the peer address.
+``on_peer_connected``, optional callbacks taking the peer address. UDP and serial
+transports also have ``fileno()`` for ``select``/``poll`` over several links (a TCP
+server's descriptor changes with each peer, so it has none).
 
 Connection strings follow pymavlink's ``mavutil`` spellings (see ``ACCEPTED_FORMS``). An
 unknown or malformed string raises ``ValueError`` listing the accepted forms; nothing is

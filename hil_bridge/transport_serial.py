@@ -38,6 +38,10 @@ class _FdStream(TransportBase):
     def _reopen(self) -> bool:
         return False
 
+    def fileno(self) -> int:
+        """The tty's descriptor, for ``select``/``poll`` (changes if the port is reopened)."""
+        return self._fd
+
     def _lost(self) -> None:
         self._peer_down()
 

@@ -56,6 +56,10 @@ class UdpServerTransport(TransportBase):
         self._peer_timeout_ns = None if peer_timeout_s is None else int(peer_timeout_s * 1e9)
         self._last_heard_ns = 0
 
+    def fileno(self) -> int:
+        """The socket's descriptor, for ``select``/``poll`` over several links."""
+        return self._sock.fileno()
+
     def release_peer(self) -> None:
         """Forget the peer: the next address that sends becomes the peer."""
         self._peer_down()
@@ -126,6 +130,10 @@ class UdpClientTransport(TransportBase):
         self._reader = TimedReader(self._sock)
         self._flags = send_flags()
         self._peer_up(self._sock.getpeername())
+
+    def fileno(self) -> int:
+        """The socket's descriptor, for ``select``/``poll`` over several links."""
+        return self._sock.fileno()
 
     def send(self, data: bytes) -> bool:
         try:

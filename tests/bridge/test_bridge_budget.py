@@ -75,3 +75,19 @@ def test_bad_budget_input_is_named(bad):
     args = dict(baud=921600, sensor_rate_hz=250.0) | bad
     with pytest.raises(ValueError, match=next(iter(bad))):
         serial_budget(args.pop("baud"), args.pop("sensor_rate_hz"))
+
+
+def test_budget_command_prints_the_utilization_or_refuses(capsys):
+    import argparse
+
+    from hil_bridge import cli
+
+    p = argparse.ArgumentParser()
+    cli.add_arguments(p)
+    # GIVEN 800 Hz at 921600 baud WHEN checked from the command line THEN printed, exit 0
+    assert cli.main(p.parse_args(["budget", "--baud", "921600", "--rate-hz", "800"])) == 0
+    out = capsys.readouterr().out
+    assert "up  80.8%" in out and "fits" in out
+    # AND 1 kHz at 115200 is refused with exit 1, naming 111 Hz
+    assert cli.main(p.parse_args(["budget", "--baud", "115200", "--rate-hz", "1000"])) == 1
+    assert "111 Hz" in capsys.readouterr().err

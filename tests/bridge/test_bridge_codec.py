@@ -211,6 +211,18 @@ def test_non_hil_messages_are_framed_from_pymavlink_payloads():
     assert (got.command, got.param1, got.param2, got.get_seq()) == (511, 115.0, 5000.0, 10)
 
 
+def test_pymavlink_messages_with_an_id_field_keep_their_message_id():
+    # GIVEN pymavlink messages whose field "id" hides the class's message id
+    sensor_msg = _pm_sensor(sensor(77, sensor_id=1))
+    text = mavlink.MAVLink_statustext_message(6, b"hello", 3, 0)
+    enc = Encoder(1, 200)
+    # WHEN framed THEN the frames carry ids 107 and 253, as pymavlink's own
+    f1, f2 = enc.encode(sensor_msg), enc.encode(text)
+    assert codec.frame_msgid(f1) == 107 and codec.frame_msgid(f2) == 253
+    assert f1 == _pm_pack(_pm_sensor(sensor(77, sensor_id=1)), 0, 1, 200)
+    assert mavlink.MAVLink(None).decode(bytearray(f2)).text == "hello"
+
+
 def test_signed_frames_are_byte_identical_to_pymavlink_signing():
     # GIVEN the same key, link id and timestamp on both sides
     key = bytes(range(32))

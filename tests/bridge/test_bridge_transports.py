@@ -262,3 +262,59 @@ def test_bad_urls_raise_an_error_listing_the_accepted_forms(url, why):
     with pytest.raises(ValueError, match=why) as err:
         parse_url(url)
     assert ACCEPTED_FORMS in str(err.value)
+
+
+def test_memory_pair_wakes_a_waiting_thread():
+    # GIVEN a thread blocked in recv(2 s) on one end
+    import threading
+
+    a, b = memory_pair()
+    got = []
+    th = threading.Thread(target=lambda: got.append(b.recv(2.0)))
+    th.start()
+    time.sleep(0.05)
+    t0 = time.perf_counter()
+    # WHEN the other end sends THEN the waiter returns with it at once
+    a.send(b"hello")
+    th.join(2.0)
+    assert got == [b"hello"] and time.perf_counter() - t0 < 0.5
+
+
+def test_memory_pair_counts_overflow_and_peer_close():
+    a, b = memory_pair(capacity=2)
+    assert a.send(b"1") and a.send(b"2") and not a.send(b"3")
+    assert a.dropped == 1
+    lost = []
+    a.on_peer_lost = lost.append
+    b.close()
+    assert not a.send(b"4") and a.peer_losses == 1 and lost == [b.url]
+
+
+def test_udp_server_takes_a_new_peer_after_the_silence_timeout():
+    # GIVEN a server with a 50 ms peer timeout, serving client 1
+    srv = open_transport("udpin:127.0.0.1:0", peer_timeout_s=0.05)
+    port = srv.local_address[1]
+    c1 = open_transport(f"udpout:127.0.0.1:{port}")
+    c2 = open_transport(f"udpout:127.0.0.1:{port}")
+    try:
+        c1.send(b"one")
+        assert srv.recv(WAIT_S) == b"one"
+        c2.send(b"early")
+        assert srv.recv(WAIT_S) is None and srv.foreign_peer == 1  # still served: refused
+        time.sleep(0.08)
+        # WHEN client 1 has been silent longer than the timeout THEN client 2 takes over
+        c2.send(b"two")
+        assert srv.recv(WAIT_S) == b"two" and srv.peer == c2.local_address
+        assert srv.peer_losses == 1 and srv.peer_connects == 2 and srv.generation == 2
+    finally:
+        for t in (srv, c1, c2):
+            t.close()
+
+
+def test_closed_transport_refuses_use():
+    from hil_bridge import TransportError
+
+    t = open_transport("udpin:127.0.0.1:0")
+    t.close()
+    with pytest.raises(TransportError, match="after close"):
+        t.recv(0.0)
