@@ -104,7 +104,7 @@ _FIELDS = (
     "ticks_sent", "replies", "stale_replies", "duplicate_replies", "missing_replies",
     "late_replies",
     # lockstep, vehicle side
-    "sensors_answered", "duplicate_sensor", "stale_sensor",
+    "sensors_answered", "duplicate_sensor", "stale_sensor", "skipped_sensor",
 )  # fmt: skip
 
 
@@ -156,7 +156,8 @@ class LinkCountersSnapshot:
     ``stale_replies`` (not answering the current tick), ``duplicate_replies``,
     ``missing_replies`` (no answer in time: px4 policy held the last command; real time: the
     tick went unanswered), ``late_replies`` (real time: answered after the next tick was due),
-    ``sensors_answered``, ``duplicate_sensor``, ``stale_sensor``. Latency [µs]: round trip
+    ``sensors_answered``, ``duplicate_sensor``, ``stale_sensor``, ``skipped_sensor`` (real
+    time: older frames passed over for the newest). Latency [µs]: round trip
     from a sensor frame's send to the receipt of its answer.
     """
 
@@ -187,6 +188,7 @@ class LinkCountersSnapshot:
     sensors_answered: int
     duplicate_sensor: int
     stale_sensor: int
+    skipped_sensor: int
     foreign_peer: int
     peer_connects: int
     peer_losses: int
@@ -227,7 +229,7 @@ class LinkCountersSnapshot:
             ("peer", ("peer_connects", "peer_losses")),
             ("lockstep", ("ticks_sent", "replies", "stale_replies", "duplicate_replies",
                           "missing_replies", "late_replies", "sensors_answered",
-                          "duplicate_sensor", "stale_sensor")),
+                          "duplicate_sensor", "stale_sensor", "skipped_sensor")),
         )  # fmt: skip
         for title, keys in groups:
             parts = [f"{k} {getattr(self, k)}" for k in keys if getattr(self, k)]

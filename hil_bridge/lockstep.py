@@ -106,9 +106,10 @@ class SimulatorEnd:
     # ------------------------------------------------------------------ sending
 
     def send_tick(self, sensor: SensorFrame, extras: Sequence[Any] = ()) -> bool:
-        """Send one tick's frames (``extras`` such as GPS and truth first, then the sensor
-        frame, in one transport write). ``sensor.t_us`` must increase, except a repeat of the
-        current tick (strict boot) or a reset frame (``fields_updated`` bit 31)."""
+        """Send one tick's frames (``extras`` such as GPS and truth first, None entries
+        skipped, then the sensor frame, in one transport write). ``sensor.t_us`` must
+        increase, except a repeat of the current tick (strict boot) or a reset frame
+        (``fields_updated`` bit 31)."""
         t = sensor.t_us
         cur = self.t_us
         if t != cur:
@@ -122,7 +123,7 @@ class SimulatorEnd:
             self._c.ticks_sent += 1
         link = self.link
         if extras:
-            ok = link.send_many((*extras, sensor))
+            ok = link.send_many([*(e for e in extras if e is not None), sensor])
         elif type(sensor) is SensorFrame:
             ok = link.send_frame(link.encoder.sensor(sensor))
         else:
@@ -364,9 +365,35 @@ class ControllerEnd:
             else:
                 self.other_messages.append(item)
 
-    def poll(self, timeout_s: float) -> SensorFrame | None:
+    def poll(self, timeout_s: float, latest_only: bool = False) -> SensorFrame | None:
         """The next new sensor frame (each distinct ``time_usec`` once), waiting at most
-        ``timeout_s``; the previous one must have been answered."""
+        ``timeout_s``; the previous one must have been answered.
+
+        latest_only : real-time use: take everything already received and return only the
+            newest sensor frame; the older ones are never answered (``skipped_sensor``).
+        """
+        s = self._next(timeout_s)
+        if latest_only and s is not None:
+            s = self._newest(s)
+        return s
+
+    def _newest(self, s: SensorFrame) -> SensorFrame:
+        link = self.link
+        pending = self._pending
+        for _ in range(_MAX_DRAIN):
+            items = link.recv(0.0)
+            if items:
+                self._sort(items)
+            elif not link.had_data:
+                break
+        if pending:
+            self._c.skipped_sensor += len(pending)
+            s = pending.pop()
+            pending.clear()
+            self.current = s
+        return s
+
+    def _next(self, timeout_s: float) -> SensorFrame | None:
         if self.current is not None:
             raise RuntimeError(
                 f"ControllerEnd.poll: the sensor frame at time_usec {self.current.t_us} has "

@@ -226,7 +226,10 @@ class RealtimeSimulatorEnd:
         while len(self._pending) >= self._window:
             self._pending.popitem(last=False)
             self._c.missing_replies += 1
-        ok = self.link.send_many((*extras, sensor)) if extras else self.link.send(sensor)
+        if extras:
+            ok = self.link.send_many([*(e for e in extras if e is not None), sensor])
+        else:
+            ok = self.link.send(sensor)
         now = _perf_ns()
         t = sensor.t_us
         if ok:

@@ -134,6 +134,27 @@ def test_controller_returns_each_time_once_and_counts_repeats_and_stale():
     assert (snap.duplicate_sensor, snap.stale_sensor, snap.sensors_answered) == (1, 1, 2)
 
 
+def test_controller_latest_only_returns_the_newest_and_counts_the_skipped():
+    # GIVEN three sensor frames queued (a real-time vehicle fell behind)
+    sim, ctl = _ends()
+    for t in (1000, 2000, 3000):
+        sim.link.send(sensor(t))
+    # WHEN it polls for the latest only THEN it gets 3000; 1000 and 2000 are skipped
+    s = ctl.poll(0.0, latest_only=True)
+    assert s.t_us == 3000
+    ctl.answer(actuator(3000))
+    assert ctl.link.counters.snapshot().skipped_sensor == 2
+    assert ctl.poll(0.0) is None
+
+
+def test_send_tick_skips_absent_extras():
+    # GIVEN a tick without a GPS fix this time (the plant's frames() gives None)
+    sim, ctl = _ends()
+    sim.send_tick(sensor(1000), extras=(None, truth(1000)))
+    assert ctl.poll(0.0).t_us == 1000 and ctl.latest_gps is None
+    assert ctl.latest_truth.t_us == 1000
+
+
 def test_controller_must_answer_before_polling_again_and_with_the_same_time():
     sim, ctl = _ends()
     sim.link.send(sensor(1000))
@@ -263,3 +284,41 @@ def test_boot_gives_up_with_lockstep_timeout():
     sim, _ = _ends()
     with pytest.raises(LockstepTimeout, match="boot"):
         sim.boot(lambda k: (sensor(1000), ()), timeout_s=0.1)
+
+
+def test_vehicle_follows_a_restarted_simulator_over_tcp():
+    # GIVEN a vehicle on tcp: that answered tick 5000 of a first simulator
+    from hil_bridge import open_transport
+
+    srv1 = open_transport("tcpin:127.0.0.1:0")
+    port = srv1.local_address[1]
+    sim1 = SimulatorEnd(MavLink(srv1, 1, 200))
+    ctl = ControllerEnd(MavLink(open_transport(f"tcp:127.0.0.1:{port}", retry_interval_s=0.02),
+                                1, 1), heartbeat=None)  # fmt: skip
+    try:
+        assert srv1.wait_for_peer(2.0)
+        sim1.send_tick(sensor(5000))
+        ctl.answer(actuator(ctl.poll(2.0).t_us))
+        assert sim1.wait_reply().t_us == 5000
+        # WHEN the simulator restarts on the same port with its clock from 1000
+        sim1.link.close()
+        srv2 = open_transport(f"tcpin:127.0.0.1:{port}")
+        sim2 = SimulatorEnd(MavLink(srv2, 1, 200))
+        try:
+            deadline = time.monotonic() + 2.0  # one thread: poll both until they meet
+            while srv2.peer is None and time.monotonic() < deadline:
+                assert ctl.poll(0.02) is None  # sees the loss, dials again
+                sim2.link.recv(0.0)
+            assert srv2.peer is not None
+            sim2.send_tick(sensor(1000))
+            # THEN the vehicle takes tick 1000 as new (not stale) and answers it
+            s = ctl.poll(2.0)
+            assert s is not None and s.t_us == 1000
+            ctl.answer(actuator(1000))
+            assert sim2.wait_reply().t_us == 1000
+            snap = ctl.link.counters.snapshot()
+            assert snap.peer_losses == 1 and snap.peer_connects == 2 and snap.stale_sensor == 0
+        finally:
+            sim2.link.close()
+    finally:
+        ctl.link.close()
