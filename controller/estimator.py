@@ -14,9 +14,11 @@ and integrates any accelerometer bias into the gyro bias. Two sources, per tick:
 
 * GPS velocity (when a fix is younger than GPS_STALE_US, ``vel_w_rad_s`` > 0): a velocity
   state v̂_N is propagated with R̂ f_B + g e3; at each fix the innovation ν = v_gps − v̂
-  corrects v̂ (K_v = 3ω T), rotates q̂ about the NED axes by φ_N = 3ω² T (ν_E, −ν_N, 0)/g (a
-  tilt error δθ makes v̂ drift by g δθ × ... ), and the bias by −(ω/3) R̂ᵀ φ_N: the tilt, the
-  velocity error and the bias have a triple pole at ω (velocity-aided attitude estimation);
+  corrects v̂ (K_v = 3ω T), rotates q̂ about the NED axes by φ_N = 3ω² T (ν_E, −ν_N, 0)/g
+  (spread evenly over the next GPS period T: a jump at 10 Hz would be noise the controller
+  sees) and the bias by −(ω/3) R̂ᵀ φ_N, since a tilt error δθ makes v̂ drift by
+  g (δθ_E, −δθ_N): tilt, velocity error and bias have a triple pole at ω (velocity-aided
+  attitude estimation);
 * else the accelerometer (classic Mahony): c = k_P (v_a × v̂), v_a = −f_B/‖f_B‖ the measured
   "down", v̂ = R̂ᵀ e3; skipped (gated) when | ‖f_B‖ − g | > acc_gate·g (high-g flight) or,
   with ``tilt_gate_rad`` > 0, while the estimated tilt is larger.
@@ -78,7 +80,7 @@ class EstimatorGains(NamedTuple):
     bias_max: float = 0.1
     acc_gate: float = 0.15
     tilt_gate_rad: float = 0.07
-    vel_w_rad_s: float = 1.2
+    vel_w_rad_s: float = 0.8
     mag_decl_rad: float = 0.05236
     height_w_rad_s: float = 1.0
     ground_alt_m: float = 488.0
@@ -119,6 +121,9 @@ class ComplementaryFilter:
         self._fast_heading_ticks = 0  # ticks left of the fast initial heading convergence
         self._gps_t_us: int | None = None
         self._gps_pending = None
+        self._tilt_rate_N = (0.0, 0.0)  # GPS tilt correction being applied [rad/s, NED]
+        self._tilt_rate_ticks = 0
+        self._gps_corr = (0.0, 0.0, 0.0)
 
     def set_gains(self, gains: EstimatorGains) -> None:
         self.gains = gains
@@ -184,6 +189,19 @@ class ComplementaryFilter:
         cx = cy = cz = 0.0
         if gps_mode:
             self.mode = "gps"
+            if self._tilt_rate_ticks > 0:
+                self._tilt_rate_ticks -= 1
+                rx, ry = self._tilt_rate_N
+                # body components of the NED rate (rx, ry, 0): R̂ᵀ r
+                tx = 2.0 * (-qz * ry)
+                ty = 2.0 * (qz * rx)
+                tz = 2.0 * (qx * ry - qy * rx)
+                fx_ = rx - qw * tx + (qy * tz - qz * ty)
+                fy_ = ry - qw * ty + (qz * tx - qx * tz)
+                fz_ = 0.0 - qw * tz + (qx * ty - qy * tx)
+                self._gps_corr = (fx_, fy_, fz_)
+            else:
+                self._gps_corr = (0.0, 0.0, 0.0)
         elif fields & FIELDS_ACCEL and gn.k_p > 0.0:
             # accelerometer: measured vs predicted "down", both in body
             an = math.sqrt(ax * ax + ay * ay + az * az)
@@ -236,6 +254,11 @@ class ComplementaryFilter:
         cx += fx
         cy += fy
         cz += fz
+        if gps_mode:
+            gc = self._gps_corr
+            cx += gc[0]
+            cy += gc[1]
+            cz += gc[2]
         gx, gy, gz = sensor.gyro_B_rad_s
         px, py, pz = self._gyro_prev if self._gyro_prev is not None else (gx, gy, gz)
         self._gyro_prev = (gx, gy, gz)
@@ -301,17 +324,11 @@ class ComplementaryFilter:
         vel[2] += kv * nu_d
         kt = 3.0 * w * w * period / self.g
         pnx, pny = kt * nu_e, -kt * nu_n  # rotation of the estimate, NED axes [rad]
+        # applied as a rate over the next GPS period (a jump at 10 Hz would be noise the
+        # controller sees), the gyro bias at once: −(ω/3) R̂ᵀ φ_N
+        self._tilt_rate_N = (pnx / period, pny / period)
+        self._tilt_rate_ticks = max(1, round(period / self.dt))
         qw, qx, qy, qz = self.q
-        # q ← exp_v(φ_N/2) ⊗ q
-        hx, hy = 0.5 * pnx, 0.5 * pny
-        c = math.sqrt(max(0.0, 1.0 - hx * hx - hy * hy))
-        nw = c * qw - hx * qx - hy * qy
-        nx = c * qx + hx * qw + hy * qz
-        ny = c * qy - hx * qz + hy * qw
-        nz = c * qz + hx * qy - hy * qx
-        n = 1.0 / math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
-        self.q = (nw * n, nx * n, ny * n, nz * n)
-        # gyro bias: −(ω/3) R̂ᵀ φ_N
         tx = 2.0 * (-qz * pny)
         ty = 2.0 * (qz * pnx)
         tz = 2.0 * (qx * pny - qy * pnx)

@@ -206,7 +206,8 @@ class FlightCore:
         p = self.params.get
         return HeightGains(k_p=p("HGT_KP"), k_d=p("HGT_KD"), k_i=p("HGT_KI"),
                            i_max=p("HGT_I_MAX"), a_max=p("HGT_ACC_MAX"),
-                           cos_min=p("HGT_COS_MIN"), kappa_tau_s=p("HGT_KAPPA_TAU"))
+                           v_max=p("HGT_V_MAX"), cos_min=p("HGT_COS_MIN"),
+                           kappa_tau_s=p("HGT_KAPPA_TAU"))
 
     def params_changed(self) -> None:
         """Rebuild the gains from the table (state kept: estimates, integrators, filters)."""

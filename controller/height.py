@@ -1,6 +1,11 @@
 """Height hold: collective thrust from a height set point, so that pulse missions keep altitude.
 
-    a_cmd = k_p (h_sp − h) − k_d v_up + k_i ∫(h_sp − h) dt        (clipped to ±a_max)
+    v_sp  = clip((k_p/k_d)(h_sp − h), ±v_max)
+    a_cmd = k_d (v_sp − v_up) + k_i ∫(v_sp − v_up) dt              (clipped to ±a_max)
+
+(= k_p (h_sp − h) − k_d v_up while the climb-rate limit is not reached). The integral acts
+on the climb-rate error, as PX4's velocity loop does, so a climb at the rate limit winds
+nothing up.
     F_z   = m_D (g + a_cmd) / (κ̂ · max(cos φ_tilt, cos_min))       [N, design units]
 
 The weight feed-forward m_D g is in design units. With a design c_f larger than the true one
@@ -11,8 +16,11 @@ from the accelerometer, whose body-z specific force is T/m whatever the vertical
 the rotors delivered (37) over the tick the sample measured (like PX4's hover-thrust
 estimator). The integral then only trims what is left (accelerometer bias). Dividing by the
 tilt cosine keeps the vertical component of the thrust during pulses. The integral is
-clamped to ±i_max (in m/s²) and frozen while the allocation clips the thrust in the
-direction it would grow (anti-windup).
+clamped to ±i_max (in m/s²) and frozen while the allocation clips the thrust, or a_cmd is at
+its limit, in the direction it would grow (anti-windup).
+
+Offboard (SET_ATTITUDE_TARGET) bypasses the height hold: its normalized thrust t in [0, 1]
+is the collective t · 4 c_f,D ω_max² (so 0.5 is about hover for a thrust-to-weight of 2).
 """
 
 from __future__ import annotations
@@ -23,9 +31,10 @@ from typing import NamedTuple
 class HeightGains(NamedTuple):
     k_p: float = 6.0  # [1/s²]
     k_d: float = 4.0  # [1/s]
-    k_i: float = 1.5  # [1/s³]
+    k_i: float = 1.0  # on the climb-rate error [1/s²]
     i_max: float = 5.0  # integral authority [m/s²]
     a_max: float = 6.0  # |a_cmd| limit [m/s²]
+    v_max: float = 1.5  # climb / sink rate limit [m/s]
     cos_min: float = 0.5  # lowest tilt cosine of the feed-forward
     kappa_tau_s: float = 0.1  # time constant of the effectiveness estimate (0: κ̂ = 1)
 
@@ -47,7 +56,7 @@ class HeightHold:
         self.g = gravity_m_s2
         self.gains = gains
         self.dt = dt_s
-        self.integral = 0.0  # ∫(h_sp − h) dt [m s]
+        self.integral = 0.0  # ∫(v_sp − v_up) dt [m]
         self.kappa = 1.0
 
     def reset(self) -> None:
@@ -75,17 +84,31 @@ class HeightHold:
         """
         gn = self.gains
         err = h_sp - h
-        if not ((clipped > 0 and err > 0.0) or (clipped < 0 and err < 0.0)):
-            self.integral += err * self.dt
         ki = gn.k_i
-        if ki > 0.0:
-            lim = gn.i_max / ki
-            if self.integral > lim:
-                self.integral = lim
-            elif self.integral < -lim:
-                self.integral = -lim
-        a = gn.k_p * err - gn.k_d * v_up + ki * self.integral
         amax = gn.a_max
+        kd = gn.k_d
+        if kd > 0.0:
+            v_sp = gn.k_p / kd * err  # k_p err − k_d v = k_d (v_sp − v)
+            vmax = gn.v_max
+            v_sp = vmax if v_sp > vmax else -vmax if v_sp < -vmax else v_sp
+            ev = v_sp - v_up
+            pd = kd * ev
+        else:
+            ev = err
+            pd = gn.k_p * err
+        a = pd + ki * self.integral
+        # conditional integration: not while the thrust or the command is saturated in the
+        # direction the error would push it (anti-windup)
+        if (not ((clipped > 0 and ev > 0.0) or (clipped < 0 and ev < 0.0))
+                and not ((a >= amax and ev > 0.0) or (a <= -amax and ev < 0.0))):
+            self.integral += ev * self.dt
+            if ki > 0.0:
+                lim = gn.i_max / ki
+                if self.integral > lim:
+                    self.integral = lim
+                elif self.integral < -lim:
+                    self.integral = -lim
+            a = pd + ki * self.integral
         a = amax if a > amax else -amax if a < -amax else a
         c = tilt_cos if tilt_cos > gn.cos_min else gn.cos_min
         return self.m * (self.g + a) / (c * self.kappa)

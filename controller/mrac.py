@@ -44,7 +44,7 @@ class MracGains(NamedTuple):
     k_e: float = 30.0
     gamma_theta: float = 2.0
     gamma_ell: float = 0.3
-    gamma_tau: float = 300.0
+    gamma_tau: float = 200.0
     sigma_theta: float = 0.1
     sigma_ell: float = 0.1
     sigma_tau: float = 0.01

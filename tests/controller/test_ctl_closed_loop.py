@@ -32,7 +32,7 @@ from ctl_harness import (
     window_error,
 )
 
-from controller.events import AdaptationSwitch, AttitudeStep, RollPulses
+from controller.events import AdaptationSwitch, AttitudeStep, HeightStep, RollPulses
 from controller.params import DesignParams
 from controller.setup import VehicleSetup
 from plant.events import AttachPayload
@@ -359,3 +359,18 @@ def test_generator_hedge_follows_what_the_rotors_deliver():
     assert worst(hedged) < 2.0
     assert worst(plain) > 8.0
     assert hedged["true_roll_deg"][-1] == pytest.approx(60.0, abs=1.0)
+
+
+# -- height hold ---------------------------------------------------------------------------
+def test_takeoff_from_the_ground_to_a_height_step():
+    # GIVEN the vehicle on the ground, armed, a height step to 1.5 m at 0.5 s
+    ps = PlantSetup(duration_s=4.5, seed=3, start="ground")
+    vs = VehicleSetup(events=(HeightStep(500_000, 1.5),), estimator="truth")
+    f = fly(ps, vs, truth_interval_us=1000)
+    h = f["height_m"]
+    # THEN it stays down before the step, climbs at the rate limit, settles without winding
+    # up (the integral acts on the climb-rate error), and stays level
+    assert h[: 500].max() < 0.05
+    assert h.max() < 1.6
+    assert abs(h[-1] - 1.5) < 0.03
+    assert tilt_deg(f).max() < 1.0

@@ -78,8 +78,8 @@ def test_module_defaults_equal_the_table_defaults():
         p("EST_TILT_GATE"), p("EST_VEL_W"), p("EST_MAG_DECL"), p("EST_HGT_W"),
         p("EST_GND_ALT"))
     assert HeightGains() == HeightGains(p("HGT_KP"), p("HGT_KD"), p("HGT_KI"),
-                                        p("HGT_I_MAX"), p("HGT_ACC_MAX"), p("HGT_COS_MIN"),
-                                        p("HGT_KAPPA_TAU"))
+                                        p("HGT_I_MAX"), p("HGT_ACC_MAX"), p("HGT_V_MAX"),
+                                        p("HGT_COS_MIN"), p("HGT_KAPPA_TAU"))
 
 
 @pytest.mark.parametrize("kwargs, words", [

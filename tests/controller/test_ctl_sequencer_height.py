@@ -112,7 +112,17 @@ def test_height_integral_is_frozen_while_thrust_is_clipped():
     hh = HeightHold(0.8, 9.80665, HeightGains(), 1e-3)
     for _ in range(100):
         hh.thrust(3.0, 1.0, 0.0, 1.0, clipped=1)
-    # WHEN stepped  THEN the integral did not wind up; without the clip it does
+    # WHEN stepped  THEN the integral did not wind up
     assert hh.integral == 0.0
+    # nor while the command itself is at its limit; with a small error it integrates
     hh.thrust(3.0, 1.0, 0.0, 1.0, clipped=0)
-    assert hh.integral > 0.0
+    assert hh.integral == 0.0
+    hh.thrust(1.1, 1.0, 0.0, 1.0, clipped=0)
+    assert hh.integral == pytest.approx(6.0 / 4.0 * 0.1 * 1e-3)  # ∫(v_sp − v) dt
+
+
+def test_height_hold_limits_the_climb_rate():
+    # GIVEN a height error of 10 m and the vehicle climbing at the limit (1.5 m/s)
+    hh = HeightHold(0.8, 9.80665, HeightGains(k_i=0.0), 1e-3)
+    # WHEN the thrust is computed  THEN it is the weight only (no more acceleration asked)
+    assert hh.thrust(11.0, 1.0, 1.5, 1.0) == pytest.approx(0.8 * 9.80665, rel=1e-12)
