@@ -159,7 +159,7 @@ class SimulatorEnd:
                     if k + 1 < len(items):
                         self._backlog.extend(items[k + 1 :])
                     return item
-                if self._answered and self.t_us is not None and item.t_us == self.t_us:
+                if self._answered and self._answers(item):
                     c.duplicate_replies += 1
                 else:
                     c.stale_replies += 1
