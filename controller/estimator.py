@@ -51,6 +51,7 @@ FIELDS_RESET = 1 << 31
 GPS_STALE_US = 500_000  # a GPS fix older than this no longer aids the tilt
 FAST_HEADING_S = 0.5  # after the first heading: magnetometer gain ×(1 + FAST_HEADING_GAIN)
 FAST_HEADING_GAIN = 9.0
+MAX_GAP_TICKS = 20  # a longer gap between samples is integrated as one tick
 
 # ISA (as PX4): h = T1/a ((p/p1)^(−aR/g) − 1)
 _ISA_P1_HPA = 1013.25
@@ -102,6 +103,7 @@ class ComplementaryFilter:
         self.gains = gains
         self.g = gravity_m_s2
         self.dt = dt_s
+        self._max_gap_us = round(MAX_GAP_TICKS * dt_s * 1e6)
         self.reset()
 
     def reset(self) -> None:
@@ -113,6 +115,8 @@ class ComplementaryFilter:
         self.vz_up_m_s: float | None = None
         self.v_N: list[float] | None = None  # velocity state of the GPS aiding
         self.mode = "gyro"
+        self._t_prev_us = 0
+        self._dt_last = self.dt
         self._acc_bias_up = 0.0
         self._baro_t_us = 0
         self._gyro_prev: tuple[float, float, float] | None = None
@@ -172,18 +176,24 @@ class ComplementaryFilter:
         mag = sensor.mag_B_gauss if fields & FIELDS_MAG else None
         if fields & FIELDS_RESET:
             self.reset()
+        t_us = sensor.t_us
         if not self.ready:
             if fields & FIELDS_ACCEL:
                 self._align(accel, mag)
             self._gyro_prev = sensor.gyro_B_rad_s
+            self._t_prev_us = t_us
             if not self.ready:
                 return
         gn = self.gains
-        dt = self.dt
+        # the time since the last sample: one tick, or more if a frame was skipped (a
+        # real-time link that dropped one); never more than MAX_GAP_TICKS ticks
+        gap = t_us - self._t_prev_us
+        self._t_prev_us = t_us
+        dt = self.dt if not 0 < gap <= self._max_gap_us else gap * 1e-6
+        self._dt_last = dt
         g = self.g
         qw, qx, qy, qz = self.q
         ax, ay, az = accel
-        t_us = sensor.t_us
         gps_mode = (gn.vel_w_rad_s > 0.0 and self._gps_t_us is not None
                     and t_us - self._gps_t_us < GPS_STALE_US)
         cx = cy = cz = 0.0
@@ -365,7 +375,7 @@ class ComplementaryFilter:
         self._mag_err = err
 
     def _height(self, sensor, fields: int, a_up: float) -> None:
-        dt = self.dt
+        dt = self._dt_last
         h = self.height_m
         if h is not None:
             v = self.vz_up_m_s

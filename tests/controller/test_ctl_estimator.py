@@ -174,3 +174,17 @@ def test_reset_bit_restarts_the_filter():
     # THEN it aligns afresh on that frame
     assert quat.angle_between(f.q, q1) < 1e-9
     assert f.height_m == pytest.approx(3.0, abs=0.01)
+
+
+def test_a_skipped_sample_is_integrated_over_its_real_interval():
+    # GIVEN a constant body rate, and every other sample missing (a real-time link)
+    w = (0.4, -0.2, 0.3)
+    f = _filter(k_p=0.0, k_i=0.0, k_mag=0.0, vel_w_rad_s=0.0)
+    f.update(_frame(0, quat.IDENTITY, w, (0.0, 0.0, 0.0), 1.0))
+    q_true = quat.IDENTITY
+    for k in range(2, 2001, 2):
+        q_true = quat.integrate(q_true, w, 2 * DT)
+        # WHEN only the even samples arrive
+        f.update(_frame(k, q_true, w, (0.0, 0.0, 0.0), 1.0))
+    # THEN the attitude integrates over 2 ms per sample and follows the truth
+    assert quat.angle_between(f.q, q_true) < 1e-9
