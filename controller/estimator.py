@@ -189,7 +189,10 @@ class ComplementaryFilter:
         # real-time link that dropped one); never more than MAX_GAP_TICKS ticks
         gap = t_us - self._t_prev_us
         self._t_prev_us = t_us
-        dt = self.dt if not 0 < gap <= self._max_gap_us else gap * 1e-6
+        if gap == 0:
+            dt = 0.0  # the frame the filter aligned on: nothing to propagate yet
+        else:
+            dt = gap * 1e-6 if 0 < gap <= self._max_gap_us else self.dt
         self._dt_last = dt
         g = self.g
         qw, qx, qy, qz = self.q
