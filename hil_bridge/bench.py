@@ -29,6 +29,7 @@ from collections.abc import Iterator
 from hil_bridge.link import MavLink
 from hil_bridge.lockstep import ControllerEnd, SimulatorEnd
 from hil_bridge.records import ActuatorFrame, SensorFrame
+from hil_bridge.sockets import set_recv_timeout
 from hil_bridge.transport import open_transport
 from hil_bridge.transport_memory import memory_pair
 
@@ -185,7 +186,7 @@ class _Pingpong:
             self.listener.settimeout(timeout_s)
             self.sock, _ = self.listener.accept()
             self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        self.sock.settimeout(5.0)
+        set_recv_timeout(self.sock, 5.0)  # one system call per read, as the bridge's
 
     def block_us(self, n: int) -> float:
         sock, req, buf, view = self.sock, self.request, self.buf, memoryview(self.buf)

@@ -132,7 +132,10 @@ class MavLink:
     def send_many(self, items: Iterable[Any]) -> bool:
         """Send several items in one transport write (one datagram over UDP)."""
         enc = self._encode
-        frames = [enc(i) for i in items]
+        return self.send_frames([enc(i) for i in items])
+
+    def send_frames(self, frames: list[bytes]) -> bool:
+        """Send already framed frames in one transport write."""
         if not frames:
             return True
         data = b"".join(frames) if len(frames) > 1 else frames[0]

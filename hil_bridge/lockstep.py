@@ -122,14 +122,15 @@ class SimulatorEnd:
             self._answered = False
             self._c.ticks_sent += 1
         link = self.link
+        enc = link.encoder
         if extras:
-            ok = link.send_many([*(e for e in extras if e is not None), sensor])
-        elif type(sensor) is SensorFrame:
-            ok = link.send_frame(link.encoder.sensor(sensor))
-        else:
-            ok = link.send(sensor)
+            frames = [enc.encode(e) for e in extras if e is not None]
+            frames.append(enc.encode(sensor))
+            self._sent_ns = _perf_ns()  # latency counts from the hand-over to the transport
+            return link.send_frames(frames)
+        frame = enc.sensor(sensor) if type(sensor) is SensorFrame else enc.encode(sensor)
         self._sent_ns = _perf_ns()
-        return ok
+        return link.send_frame(frame)
 
     # ------------------------------------------------------------------ receiving
 

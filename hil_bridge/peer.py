@@ -22,6 +22,7 @@ import socket
 import sys
 import time
 
+from hil_bridge.sockets import set_recv_timeout
 from hil_bridge.transport import parse_url
 
 
@@ -103,7 +104,7 @@ def _echo(args: argparse.Namespace) -> int:
     else:
         print(f"echo: needs udpout: or tcp:, got {args.url!r}", file=sys.stderr)
         return 2
-    sock.settimeout(args.start_timeout_s)
+    set_recv_timeout(sock, args.start_timeout_s)
     buf = bytearray(65536)
     view = memoryview(buf)
     answered = 0
@@ -121,8 +122,8 @@ def _echo(args: argparse.Namespace) -> int:
             sock.send(reply)
             answered += 1
             if answered == 1:
-                sock.settimeout(args.idle_timeout_s)
-    except TimeoutError:
+                set_recv_timeout(sock, args.idle_timeout_s)
+    except (TimeoutError, BlockingIOError):  # the wait for the next request timed out
         pass
     finally:
         sock.close()

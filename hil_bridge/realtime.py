@@ -222,15 +222,15 @@ class RealtimeSimulatorEnd:
         the command to apply: the latest reply, or None before the first or while lost."""
         if not self.pacer.started:
             self.start()
+        enc = self.link.encoder  # encode first: the frames leave right at the deadline
+        frames = [enc.encode(e) for e in extras if e is not None]
+        frames.append(enc.encode(sensor))
         self.pacer.wait(self._receive)
         while len(self._pending) >= self._window:
             self._pending.popitem(last=False)
             self._c.missing_replies += 1
-        if extras:
-            ok = self.link.send_many([*(e for e in extras if e is not None), sensor])
-        else:
-            ok = self.link.send(sensor)
         now = _perf_ns()
+        ok = self.link.send_frames(frames)
         t = sensor.t_us
         if ok:
             self._pending[t] = now

@@ -84,6 +84,19 @@ class TimedReader:
             return None
 
 
+def set_recv_timeout(sock: socket.socket, timeout_s: float) -> None:
+    """Blocking socket whose reads give up after ``timeout_s`` with one system call
+    (``SO_RCVTIMEO``; a timed-out read raises ``BlockingIOError``), or Python's timeout
+    (``TimeoutError``) where that option is not available."""
+    if _HAVE_RCVTIMEO:
+        sock.setblocking(True)
+        sec = int(timeout_s)
+        usec = max(1, int((timeout_s - sec) * 1e6)) if sec == 0 else int((timeout_s - sec) * 1e6)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, _TIMEVAL.pack(sec, usec))
+    else:
+        sock.settimeout(timeout_s)
+
+
 def send_flags() -> int:
     """Flags for a datagram send that must never block."""
     return _DONTWAIT
