@@ -311,7 +311,7 @@ class ControllerEnd:
         heartbeat_interval_s: float = 0.5,
     ):
         self.link = link
-        if heartbeat == "default":
+        if isinstance(heartbeat, str) and heartbeat == "default":
             heartbeat = mavlink.MAVLink_heartbeat_message(
                 mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_GENERIC, 0, 0,
                 mavlink.MAV_STATE_BOOT, 3,

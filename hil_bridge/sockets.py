@@ -29,7 +29,7 @@ class TimedReader:
     def __init__(self, sock: socket.socket):
         self.sock = sock
         sock.setblocking(True)
-        self._rcvtimeo = -1.0
+        self._rcvtimeo = -1.0  # the SO_RCVTIMEO in force (-1: none); read by the transports
         if not _HAVE_RCVTIMEO:  # portable fallback: Python's own timeout machinery
             sock.settimeout(0.0)
 

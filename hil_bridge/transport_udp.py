@@ -79,8 +79,14 @@ class UdpServerTransport(TransportBase):
             return False
 
     def recv(self, timeout_s: float) -> bytes | None:
+        reader = self._reader
         try:
-            got = self._reader.recvfrom(_BUFSIZE, timeout_s)
+            if timeout_s == reader._rcvtimeo:  # the lockstep wait: kernel timeout already set
+                got = self._sock.recvfrom(_BUFSIZE)
+            else:
+                got = reader.recvfrom(_BUFSIZE, timeout_s)
+        except BlockingIOError:
+            return None
         except OSError:
             if self.closed:
                 raise TransportError(f"{self.url}: recv after close") from None
@@ -146,8 +152,13 @@ class UdpClientTransport(TransportBase):
             return False
 
     def recv(self, timeout_s: float) -> bytes | None:
+        reader = self._reader
         try:
-            return self._reader.recv(_BUFSIZE, timeout_s)
+            if timeout_s == reader._rcvtimeo:  # the lockstep wait: kernel timeout already set
+                return self._sock.recv(_BUFSIZE)
+            return reader.recv(_BUFSIZE, timeout_s)
+        except BlockingIOError:
+            return None
         except OSError:
             if self.closed:
                 raise TransportError(f"{self.url}: recv after close") from None
