@@ -14,6 +14,10 @@ current heading), the height set point at the current height, the adaptive estim
 design values, the integrators at zero: so arming mid-run (MAVSDK) and a ``start = "hover"``
 flight both start cleanly. Disarmed: all-zero controls and ``mode`` without bit 128.
 
+With ``estimator = "truth"`` the attitude, rates and height are HIL_STATE_QUATERNION's
+(propagated over the ticks since its sample); when it is older than TRUTH_STALE_US the
+complementary filter, which always runs, stands in (counted in ``truth_stale_ticks``).
+
 ``FlightCore`` implements ``controller.vehicle_api.VehicleControl`` for the ground link. It
 does not import the bridge (tests/test_layering.py): ``frame_type`` builds the actuator frame,
 ``hil_bridge.records.ActuatorFrame`` in the vehicle process; by default ``ActuatorOutput``,
@@ -230,7 +234,7 @@ class FlightCore:
         else:
             self.law = LAW_FACTORIES[self.setup.law](self)
         if self.mrac is not None:
-            self.mrac.g = self._mrac_gains()
+            self.mrac.set_gains(self._mrac_gains())
         self.height.gains = self._height_gains()
         self._tg_hedge = bool(p.get("ATT_TG_HEDGE"))
         self._pch = bool(p.get("MRAC_PCH"))

@@ -93,15 +93,23 @@ class Mrac:
         if not 0.0 < gains.theta_max < 1.0:
             raise ValueError(f"MRAC θ_max = {gains.theta_max!r} must be in (0, 1) (38)")
         self.design = design
-        self.g = gains
         self.dt = dt_s
         self.j_d = design.inertia_kg_m2
         self.lambda_d = design.lambda_D
-        td = design.theta_D
+        self.set_gains(gains)
+        self.reset((0.0, 0.0, 0.0))
+
+    def set_gains(self, gains: MracGains) -> None:
+        """New gains and bounds (the estimates are kept, clipped into the new bounds)."""
+        self.g = gains
         tm = gains.theta_max
         # Θ_D itself must lie inside the cube for the e-modification to pull somewhere valid
-        self.theta_d: Vec3 = tuple(min(max(t, -tm), tm) for t in td)  # type: ignore[assignment]
-        self.reset((0.0, 0.0, 0.0))
+        self.theta_d: Vec3 = tuple(min(max(t, -tm), tm) for t in self.design.theta_D)  # type: ignore[assignment]
+        for name, lo, hi in (("theta_hat", -tm, tm), ("ell", gains.ell_min, gains.ell_max),
+                             ("tau_d_hat", -gains.tau_d_max, gains.tau_d_max)):
+            values = getattr(self, name, None)
+            if values is not None:
+                values[:] = [min(max(v, lo), hi) for v in values]
 
     # -- state ---------------------------------------------------------------------------
     def reset(self, omega: Vec3) -> None:

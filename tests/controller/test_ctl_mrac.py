@@ -261,3 +261,12 @@ def test_k_e_must_be_positive():
     # WHEN an MRAC is built  THEN it is refused with a message naming k_e
     with pytest.raises(ValueError, match="k_e"):
         Mrac(D, MracGains(k_e=0.0), DT)
+
+
+def test_new_bounds_clip_the_estimates():
+    # GIVEN Λ̂/Λ_D at 2.5  WHEN the upper bound is lowered to 2 in flight (parameter set)
+    m = _mrac()
+    m.ell[:] = [2.5, 1.0, 0.5]
+    m.set_gains(MracGains(ell_max=2.0, ell_min=0.6))
+    # THEN the estimates are moved into the new box at once
+    assert m.ell == [2.0, 1.0, 0.6]
