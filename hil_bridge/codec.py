@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -350,11 +350,6 @@ def frame_msgid(frame: bytes) -> int:
     return frame[7] | frame[8] << 8 | frame[9] << 16
 
 
-def frame_payload(frame: bytes) -> bytes:
-    """The (possibly truncated) payload of a MAVLink 2 frame."""
-    return frame[HEADER_LEN : HEADER_LEN + frame[1]]
-
-
 def _payload(frame: bytes, size: int) -> bytes:
     n = frame[1]
     p = frame[HEADER_LEN : HEADER_LEN + n]
@@ -531,8 +526,3 @@ class Encoder:
             f"cannot send {type(item).__name__}: expected SensorFrame, ActuatorFrame, GpsFrame, "
             "GroundTruthFrame or a pymavlink MAVLink_message"
         )
-
-
-def pack_all(encoder: Encoder, items: Sequence[Any]) -> list[bytes]:
-    """Frames of several items, in order."""
-    return [encoder.encode(i) for i in items]

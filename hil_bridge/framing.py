@@ -27,7 +27,6 @@ from typing import Any
 
 from hil_bridge.codec import CRC_EXTRA, IFLAG_SIGNED, MAGIC_V2, SIGNATURE_LEN, crc_x25
 
-_MAX_FRAME = 10 + 255 + 2 + SIGNATURE_LEN
 _crc = crc_x25
 _extras = CRC_EXTRA
 
