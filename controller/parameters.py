@@ -5,9 +5,14 @@ keys are these names, matched without regard to case. Units are SI as the algori
 them (rad, rad/s, s); booleans are int 0/1. The vehicle process exposes the table over the
 MAVLink parameter protocol; ``FlightCore.params_changed()`` rebuilds the gains.
 
-Defaults: the trajectory generator and baseline follow the prototype of paper_errata.md
-(ω0 = 24 rad/s, D = 1.6, k_q = 150, k_ω = 16, k_e = 60); the estimator gains follow Mahony
-and PX4's attitude_estimator_q (notes/control_plant.md §5).
+Defaults, tuned on the PyBullet plant (tests/controller/test_ctl_closed_loop.py): ω0 = 22,
+D = 1.6, k_q = 300, k_ω = 17 (nominal ω_n = √(k_q/2) = 12.2 rad/s, ζ = 0.69). The
+prototype's k_q = 150, k_ω = 16 (paper_errata.md) meet the nominal figures too, but then the
+rough design (Λ/Λ_D = 0.46) leaves the baseline so well damped that it overshoots by only
+~8 %, not the ≥ 15 % of the paper's Fig. 4; with these gains it overshoots by ~20 % and the
+nominal loop keeps a 20 ms margin on the rise time. MRAC: k_e = 30, γ_ℓ = 0.3 (Λ̂ found within
+one pulse), γ_τ = 200 (an 80 g payload absorbed in ~0.3 s). Estimator gains after Mahony and
+PX4's attitude_estimator_q (notes/control_plant.md §5), GPS aiding at 0.8 rad/s.
 """
 
 from __future__ import annotations
