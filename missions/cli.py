@@ -18,6 +18,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "vehicle": ("controller.cli", "the vehicle process: the controller on the HIL link"),
     "bench": ("missions.bench", "speed figures, each beside its reference measured in the run"),
     "evaluate": ("missions.evaluate", "scenario matrix flown by each control law; scorecard"),
+    "link": ("hil_bridge.cli", "link utilities: serial budget, connection-string check"),
 }
 
 

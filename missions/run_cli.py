@@ -25,7 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="use a running vehicle: its MAVSDK URL, e.g. udpin://127.0.0.1:14540")
     p.add_argument("--serial-device", metavar="DEV", default=None,
                    help="serial link: the plant's device (default: a pseudo-terminal pair)")
-    p.add_argument("--baud", type=int, default=921600, help="serial baud rate (921600)")
+    p.add_argument("--baud", type=int, default=2_000_000,
+                   help="serial baud rate (default 2000000: 1 kHz HIL needs more than 1.03 "
+                        "Mbaud, see `quadhil link budget`)")
     p.add_argument("--gcs", metavar="URL", default="udpout:127.0.0.1:14550",
                    help="extra ground link of the vehicle for QGC/MAVProxy ('' for none)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")

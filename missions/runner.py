@@ -31,7 +31,7 @@ from typing import Any, TextIO
 
 from missions.mission_file import Mission
 
-SERIAL_BAUD = 921600
+SERIAL_BAUD = 2_000_000  # 1 kHz HIL needs > 1.03 Mbaud (the armed actuator frame is 93 B)
 PLANT_BOOT_TIMEOUT_S = 60.0
 
 

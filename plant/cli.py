@@ -133,11 +133,12 @@ def main(args: argparse.Namespace) -> int:
     if spec.scheme == "serial":
         s = setup.sensors
         try:
-            check_serial_budget(
+            budget = check_serial_budget(
                 spec.baud, setup.rate_hz, allow_over=args.allow_serial_over,
                 gps_rate_hz=s.gps_rate_hz, truth_rate_hz=s.ground_truth_rate_hz,
                 signed=args.signing_key is not None,
             )
+            print(budget.format(), file=sys.stderr, flush=True)
         except SerialBudgetError as exc:
             print(f"quadhil plant: --hil {url!r}: {exc}\n(lower --rate-hz, raise the baud "
                   "rate, or pass --allow-serial-over)", file=sys.stderr)
