@@ -56,9 +56,15 @@ def _run(tmp_path: Path, name: str, text: str = SHORT, **options):
                                            **options))
 
 
-def test_a_udp_run_writes_every_output_of_design_7(tmp_path):
+@pytest.fixture(scope="module")
+def udp_run(tmp_path_factory):
+    """The short mission flown once over UDP, shared by the tests that read it."""
+    return _run(tmp_path_factory.mktemp("udp"), "udp")
+
+
+def test_a_udp_run_writes_every_output_of_design_7(udp_run):
     # GIVEN a short mission WHEN the runner flies it over UDP with both processes
-    result = _run(tmp_path, "outputs")
+    result = udp_run
     out = result.out_dir
     # THEN telemetry.csv has the listed columns, one row per tick of the 3 s flight
     header = (out / "telemetry.csv").read_text().splitlines()[0].split(",")
@@ -67,6 +73,7 @@ def test_a_udp_run_writes_every_output_of_design_7(tmp_path):
     # AND metrics.json, the plots, the mission as run and a tlog pymavlink reads
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["real_time_factor"] > 0 and len(metrics["steps"]) == 4
+    assert metrics["link_counters"]["plant"]["missing_replies"] == 0
     assert {p.name for p in result.plots} >= {"attitude.png", "roll_closeup.png",
                                               "adaptive_estimates.png"}
     again = parse_mission((out / "mission.toml").read_text())
@@ -86,20 +93,29 @@ def _tlog_count(path: Path, msg_type: str) -> int:
         n += m.get_type() == msg_type
 
 
-def test_the_same_lockstep_mission_twice_over_udp_gives_identical_telemetry(tmp_path):
-    # GIVEN one mission and seed WHEN flown twice over UDP (two processes each time)
-    a = _run(tmp_path, "first")
-    b = _run(tmp_path, "second")
+def test_the_same_lockstep_mission_twice_over_udp_gives_identical_telemetry(tmp_path, udp_run):
+    # GIVEN one mission and seed WHEN flown a second time over UDP (two new processes)
+    again = _run(tmp_path, "again")
     # THEN the telemetry files are byte-identical
-    assert (a.out_dir / "telemetry.csv").read_bytes() == (b.out_dir / "telemetry.csv").read_bytes()
+    assert (again.out_dir / "telemetry.csv").read_bytes() == (
+        udp_run.out_dir / "telemetry.csv").read_bytes()
 
 
-def test_a_tcp_run_flies_the_same_flight_as_udp(tmp_path):
-    # GIVEN the same mission over TCP and over UDP THEN the flights are identical (the link
-    # carries the same bytes; lockstep makes the transport irrelevant)
-    a = _run(tmp_path, "udp", link="udp")
-    b = _run(tmp_path, "tcp", link="tcp")
-    assert (a.out_dir / "telemetry.csv").read_bytes() == (b.out_dir / "telemetry.csv").read_bytes()
+@pytest.mark.parametrize("link", ["tcp", "serial"])
+def test_tcp_and_serial_runs_fly_the_same_flight_as_udp(tmp_path, udp_run, link):
+    # GIVEN the same mission over TCP, or over serial (a pseudo-terminal pair), THEN the flight
+    # is the UDP flight bit for bit: lockstep makes the transport irrelevant
+    other = _run(tmp_path, link, link=link)
+    assert (other.out_dir / "telemetry.csv").read_bytes() == (
+        udp_run.out_dir / "telemetry.csv").read_bytes()
+
+
+def test_the_memory_link_flies_the_same_flight_as_udp(tmp_path, udp_run):
+    # GIVEN the in-memory link (one process, no MAVSDK: parameters and events set directly)
+    # THEN the same flight as over UDP, where they travelled as PARAM_SET and mission items
+    mem = _run(tmp_path, "memory", link="memory")
+    assert (mem.out_dir / "telemetry.csv").read_bytes() == (
+        udp_run.out_dir / "telemetry.csv").read_bytes()
 
 
 def _children(pid: int) -> list[int]:
