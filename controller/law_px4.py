@@ -313,7 +313,8 @@ class Px4RatePid:
     yaw_tq_cutoff_hz); dt_s : the tick [s].
 
     ``integral`` (normalized torque) and ``accel_f`` (the filtered ω̇ [rad/s²]) are exposed;
-    ``sat_pos`` / ``sat_neg`` are the allocator's flags for the next integrator update.
+    ``sat_pos`` / ``sat_neg`` are the allocator's flags for the next integrator update;
+    ``landed`` freezes the integrator (PX4 integrates only when not landed).
     """
 
     def __init__(self, gains: Px4Gains, dt_s: float) -> None:
@@ -346,6 +347,7 @@ class Px4RatePid:
         self.accel_f: Vec3 = (0.0, 0.0, 0.0)
         self.sat_pos = [False, False, False]
         self.sat_neg = [False, False, False]
+        self.landed = False
 
     def set_saturation(self, positive: tuple[bool, bool, bool],
                        negative: tuple[bool, bool, bool]) -> None:
@@ -381,9 +383,12 @@ class Px4RatePid:
         p, i, d, ff, lim, integ = self.p, self.i, self.d, self.ff, self.lim, self.integral
         tau = [0.0, 0.0, 0.0]
         sat_pos, sat_neg = self.sat_pos, self.sat_neg
+        landed = self.landed
         for k in range(3):
             e = rate_sp[k] - rate[k]
             tau[k] = p[k] * e + integ[k] - d[k] * acc[k] + ff[k] * rate_sp[k]
+            if landed:
+                continue
             # updateIntegral: no further growth into a saturated direction
             if sat_pos[k] and e > 0.0:
                 e = 0.0
@@ -413,7 +418,8 @@ class Px4Cascade:
     ``saturation_feedback(tau_requested, tau_allocated)`` takes the allocator's input torque
     and its saturated output (``AllocationResult.tau_N_m``) [N m] after each tick: an axis
     whose torque was cut is saturated in the sign of the cut (PX4's unallocated torque), and
-    the next integrator update does not grow into it.
+    the next integrator update does not grow into it. ``set_landed(flag)`` freezes the
+    integrators while on the ground.
 
     After ``torque``: ``rate_sp`` [rad/s] and ``tau_norm`` (normalized) of that tick.
     """
@@ -446,6 +452,10 @@ class Px4Cascade:
         self.rate.reset()
         self.rate_sp = (0.0, 0.0, 0.0)
         self.tau_norm = (0.0, 0.0, 0.0)
+
+    def set_landed(self, landed: bool) -> None:
+        """Freeze (True) or release the rate integrators, as PX4 does on its land detector."""
+        self.rate.landed = bool(landed)
 
     def saturation_feedback(self, tau_requested: Vec3, tau_allocated: Vec3) -> None:
         """Per-axis saturation flags from the allocation of the last torque (see class doc)."""

@@ -138,6 +138,44 @@ def test_lee_holds_the_static_payload_offset(payload):
 
 
 # -- parameters --------------------------------------------------------------------------
+@pytest.fixture
+def merged_params(monkeypatch):
+    """The flight core's table with the peers' specs appended (as proposed for
+    controller/parameters.py), unless they are there already; the peer factories registered."""
+    from controller import parameters
+
+    names = {s.name for s in parameters.PARAM_SPECS}
+    extra = tuple(s for s in PX4_PARAM_SPECS + LEE_PARAM_SPECS if s.name not in names)
+    monkeypatch.setattr(parameters, "PARAM_SPECS", parameters.PARAM_SPECS + extra)
+    # the factories stay registered for the whole test (params_changed rebuilds the law)
+    monkeypatch.setitem(flight_core.LAW_FACTORIES, "px4", _px4_law)
+    monkeypatch.setitem(flight_core.LAW_FACTORIES, "lee", _lee_law)
+
+
+def test_mission_parameters_reach_the_px4_law(merged_params):
+    # GIVEN a mission's [controller] table with PX4 gains (names matched without case)
+    vs = VehicleSetup(law="px4", param_overrides={"px4_roll_p": 4.0, "PX4_YAW_WEIGHT": 0.5,
+                                                  "PX4_TQ_NORM": 0, "PX4_RR_I": 0.1})
+    core = _core(vs)
+    law = core.law
+    # THEN the cascade flies them: K_x, K_z / w, the authority unit, the roll I
+    assert law.attitude.kx == 4.0 and law.attitude.kz == pytest.approx(2.8 / 0.5)
+    assert law.torque_unit == pytest.approx((0.968, 0.968, 0.191), abs=1e-3)
+    assert law.rate.i == (0.1, 0.2, 0.1)
+    # WHEN a parameter is set in flight (MAVLink PARAM_SET)  THEN the law is retuned
+    core.params.set("PX4_PITCH_P", 5.5)
+    core.params_changed()
+    assert core.law.attitude.ky == 5.5
+
+
+def test_mission_parameters_reach_the_lee_law(merged_params):
+    vs = VehicleSetup(law="lee", param_overrides={"LEE_WN": 10.0, "LEE_ZETA": 0.9})
+    law = _core(vs).law
+    # THEN k_R = J_D ω_n², k_Ω = 2ζω_n J_D with the mission's values
+    jx = vs.design.inertia_kg_m2[0]
+    assert law.k_R[0] == pytest.approx(jx * 100.0) and law.k_W[0] == pytest.approx(jx * 18.0)
+
+
 def test_peer_parameters_fit_beside_the_flight_core_table():
     # GIVEN the flight core's table and the peers' specs (unless already merged into it)
     names = {s.name for s in PARAM_SPECS}

@@ -176,6 +176,21 @@ def test_saturated_axis_integrates_only_out_of_saturation():
     assert pid.integral[1] == pytest.approx(i0[1] + 0.2 * f * DT, rel=1e-12)
 
 
+def test_landed_freezes_the_integrator():
+    # GIVEN a cascade on the ground (PX4's land detector: landed) with a rate error
+    law = Px4Cascade(DESIGN, GEOMETRY, DT)
+    law.set_landed(True)
+    for _ in range(100):
+        law.torque(quat.IDENTITY, (0.0,) * 3, quat.from_euler_zyx(0.1, 0, 0), (0.0,) * 3,
+                   (0.0,) * 3)
+    # THEN nothing is integrated; after take-off it integrates again
+    assert law.rate.integral == [0.0, 0.0, 0.0]
+    law.set_landed(False)
+    law.torque(quat.IDENTITY, (0.0,) * 3, quat.from_euler_zyx(0.1, 0, 0), (0.0,) * 3,
+               (0.0,) * 3)
+    assert law.rate.integral[0] > 0.0
+
+
 def test_set_point_step_gives_no_derivative_kick():
     # GIVEN the D term on (PX4 default) and the body at rest
     pid = Px4RatePid(Px4Gains(yaw_tq_cutoff_hz=0.0), DT)
