@@ -263,6 +263,7 @@ def _build(doc: Mapping[str, Any], source: str, overrides: Mapping[str, Any]) ->
             f"{source}: [controller] law = {law!r}: allowed {', '.join(map(repr, LAWS))}"
         )
     controller = _check_controller_params(controller, source)
+    _site_defaults(controller, sensors, source)
 
     raw_events = doc.get("event", [])
     if not isinstance(raw_events, list) or not all(isinstance(e, dict) for e in raw_events):
@@ -428,6 +429,24 @@ def _check_controller_params(values: Mapping[str, Any], source: str) -> dict[str
             value = struct.unpack("<f", struct.pack("<f", value))[0]
         out[table.spec(key).name] = value
     return out
+
+
+def _site_defaults(controller: dict[str, Any], sensors: Mapping[str, Any], source: str) -> None:
+    """The site configuration of the autopilot follows the flying site, as a user sets it
+    (PX4 takes the declination from its magnetic model): the magnetic declination and the
+    ground altitude for the barometer, unless ``[controller]`` sets them."""
+    from plant.params import SensorParams
+
+    try:
+        site = SensorParams.from_mapping(sensors, source=f"{source} [sensors]")
+    except ValueError as exc:
+        raise MissionError(str(exc)) from None
+    f32 = struct.Struct("<f")
+    if "EST_MAG_DECL" not in controller:
+        decl = math.radians(site.mag_declination_deg)
+        controller["EST_MAG_DECL"] = f32.unpack(f32.pack(decl))[0]
+    if "EST_GND_ALT" not in controller:
+        controller["EST_GND_ALT"] = f32.unpack(f32.pack(site.home_alt_m))[0]
 
 
 def _check_sections(mission: Mission) -> None:
