@@ -39,46 +39,74 @@ def _pulse_errors(metrics: dict[str, Any], adaptive: bool) -> tuple[float | None
     return (max(p["rms_vs_cmd_deg"] for p in sel), max(p["max_vs_cmd_deg"] for p in sel))
 
 
+def _sources(metrics: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    out = [("truth", metrics)]
+    if "imu_estimate" in metrics:
+        out.append(("IMU", metrics["imu_estimate"]))
+    return out
+
+
+def _from_second_adaptive_pulse(m: dict[str, Any]) -> dict[str, Any]:
+    """The metrics with the first pulse after the switch-on left out: the adaptation learns
+    Λ̂ from that pulse (hover alone does not excite it), the nominal figures hold from the
+    second on (the issue's criterion)."""
+    adaptive = sorted(p["t_s"] for p in m["pulses"] if p["adaptive"])
+    if len(adaptive) < 2:
+        return m
+    t2 = adaptive[1] - 1e-9
+    keep = dict(m)
+    keep["steps"] = [s for s in m["steps"] if not s["adaptive"] or s["t_s"] >= t2]
+    keep["pulses"] = [p for p in m["pulses"] if not p["adaptive"] or p["t_s"] >= t2]
+    return keep
+
+
 def table_flight_test_1(metrics: dict[str, Any]) -> str:
-    rows = [("", "baseline", "adaptive")]
-    seg = _segments(metrics)
-    steps = {a: summarize_steps(metrics["steps"], adaptive=a) for a in (False, True)}
-    pulses = {a: _pulse_errors(metrics, a) for a in (False, True)}
-    rows.append(("roll steps", *(str(steps[a]["steps"]) for a in (False, True))))
-    rows.append(("worst overshoot [%]", *(_f(steps[a]["overshoot_max_pct"], "{:.1f}")
-                                          for a in (False, True))))
-    rows.append(("worst 90 % rise time [s]", *(_f(steps[a]["rise_time_max_s"], "{:.3f}")
-                                              for a in (False, True))))
-    rows.append(("pulse error vs q_c, worst RMS [deg]", *(_f(pulses[a][0]) for a in
-                                                          (False, True))))
-    rows.append(("pulse error vs q_c, worst max [deg]", *(_f(pulses[a][1]) for a in
-                                                          (False, True))))
-    rows.append(("segment error vs q_c, RMS [deg]", *(_f(seg.get(a, {}).get("rms_vs_cmd_deg"))
-                                                      for a in (False, True))))
-    return _render(rows)
+    rows = [("", "baseline", "adaptive*")]
+    both = (False, True)
+    for label, m in _sources(metrics):
+        m = _from_second_adaptive_pulse(m)
+        steps = {a: summarize_steps(m["steps"], adaptive=a) for a in both}
+        pulses = {a: _pulse_errors(m, a) for a in both}
+        seg = _segments(m)
+        if label == "truth":
+            rows.append(("roll steps", *(str(steps[a]["steps"]) for a in both)))
+        rows.append((f"worst overshoot [%] ({label})",
+                     *(_f(steps[a]["overshoot_max_pct"], "{:.1f}") for a in both)))
+        rows.append((f"worst 90 % rise time [s] ({label})",
+                     *(_f(steps[a]["rise_time_max_s"], "{:.3f}") for a in both)))
+        rows.append((f"pulse error vs q_c, worst RMS / max [deg] ({label})",
+                     *(f"{_f(pulses[a][0])} / {_f(pulses[a][1])}" for a in both)))
+        rows.append((f"error vs q_c over the segment, RMS [deg] ({label})",
+                     *(_f(seg.get(a, {}).get("rms_vs_cmd_deg")) for a in both)))
+    return _render(rows) + ("\n* adaptive: from the second pulse after the switch-on (the "
+                            "first one teaches it the control effectiveness)")
 
 
 def table_flight_test_2(metrics: dict[str, Any]) -> str:
     rows = [("", "baseline", "adaptive")]
-    payload = next((e for e in metrics["payload_events"] if e["action"] == "attach_payload"),
-                   None)
-    switch = next((e for e in metrics["adaptation_events"] if e["enabled"]), None)
-    steps = summarize_steps(metrics["steps"], adaptive=True)
-    pulses = _pulse_errors(metrics, True)
-    rows.append(("roll offset with payload [deg]",
-                 _f(payload and payload["offset_roll_deg"]), "-"))
-    rows.append(("pitch offset with payload [deg]",
-                 _f(payload and payload["offset_pitch_deg"]), "-"))
-    rows.append(("tilt [deg] (baseline: mean; adaptive: steady)",
-                 _f(payload and payload["tilt_deg"]),
-                 _f(switch and switch["steady_tilt_mean_deg"], "{:.3f}")))
-    rows.append(("time until tilt stays < 1 deg [s]", "-",
-                 _f(switch and switch["time_to_tilt_below_1deg_s"], "{:.3f}")))
-    rows.append(("pulses: worst overshoot [%]", "-", _f(steps["overshoot_max_pct"], "{:.1f}")))
-    rows.append(("pulses: worst 90 % rise time [s]", "-",
-                 _f(steps["rise_time_max_s"], "{:.3f}")))
-    rows.append(("pulses: worst RMS / max vs q_c [deg]", "-",
-                 f"{_f(pulses[0])} / {_f(pulses[1])}"))
+    for label, m in _sources(metrics):
+        payload = next((e for e in m["payload_events"] if e["action"] == "attach_payload"),
+                       None)
+        switch = next((e for e in m["adaptation_events"] if e["enabled"]), None)
+        rows.append((f"roll / pitch offset with payload [deg] ({label})",
+                     f"{_f(payload and payload['offset_roll_deg'])} / "
+                     f"{_f(payload and payload['offset_pitch_deg'])}", "-"))
+        rows.append((f"tilt [deg] ({label}; adaptive: steady mean)",
+                     _f(payload and payload["tilt_deg"]),
+                     _f(switch and switch["steady_tilt_mean_deg"], "{:.3f}")))
+        rows.append((f"time until the tilt stays < 1 deg [s] ({label})", "-",
+                     _f(switch and switch["time_to_tilt_below_1deg_s"], "{:.3f}")))
+    for label, m in _sources(metrics):
+        steps = summarize_steps(m["steps"], adaptive=True)
+        pulses = _pulse_errors(m, True)
+        rows.append((f"pulses: worst overshoot [%] / rise [s] ({label})", "-",
+                     f"{_f(steps['overshoot_max_pct'], '{:.1f}')} / "
+                     f"{_f(steps['rise_time_max_s'], '{:.3f}')}"))
+        rows.append((f"pulses: worst RMS / max vs q_c [deg] ({label})", "-",
+                     f"{_f(pulses[0])} / {_f(pulses[1])}"))
+    if "estimation_error" in metrics:
+        rows.append(("attitude estimation error, RMS [deg]",
+                     _f(metrics["estimation_error"]["rms_deg"]), ""))
     return _render(rows)
 
 

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from missions.attitude_arrays import angle_between_deg
+from missions.attitude_arrays import angle_between_deg, euler_zyx_deg
 
 STEP_THRESHOLD_DEG = 0.5  # a change of the reference roll larger than this is a step
 SETTLE_AFTER_EVENT_S = 2.0  # steady windows start this long after an event
@@ -88,9 +88,12 @@ def find_roll_steps(tel: Telemetry) -> list[Step]:
     return [Step(int(i), float(tel.t_s[i]), float(ref[i - 1]), float(ref[i])) for i in jumps]
 
 
-def step_response(tel: Telemetry, step: Step, end_index: int) -> dict[str, float | None]:
-    """Rise time (to 90 %) and overshoot (% of the step) of the true roll over one step."""
-    roll = tel.column("true_roll_deg")[step.index : end_index]
+def step_response(tel: Telemetry, step: Step, end_index: int, roll_deg: np.ndarray | None = None
+                  ) -> dict[str, float | None]:
+    """Rise time (to 90 %) and overshoot (% of the step) of the roll angle (default: the true
+    roll) over one step."""
+    roll_all = tel.column("true_roll_deg") if roll_deg is None else roll_deg
+    roll = roll_all[step.index : end_index]
     t = tel.t_s[step.index : end_index]
     delta = step.to_deg - step.from_deg
     progress = (roll - step.from_deg) / delta
@@ -116,13 +119,14 @@ def _err_stats(err: np.ndarray, sl: slice, prefix: str) -> dict[str, float]:
             float("nan")}
 
 
-def tilt_error_deg(tel: Telemetry) -> np.ndarray:
-    """Angle between the true body z axis and the reference body z axis [deg] (yaw ignored)."""
+def tilt_error_deg(tel: Telemetry, prefix: str = "true_") -> np.ndarray:
+    """Angle between the body z axis (true, or ``prefix`` "est_") and the reference body z
+    axis [deg] (yaw ignored)."""
     def z_axis(q: np.ndarray) -> np.ndarray:
         w, x, y, z = q.T
         return np.stack((2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)), -1)
 
-    za, zr = z_axis(tel.quat("true_")), z_axis(tel.quat("ref_"))
+    za, zr = z_axis(tel.quat(prefix)), z_axis(tel.quat("ref_"))
     cos = np.clip(np.sum(za * zr, axis=-1), -1.0, 1.0)
     return np.degrees(np.arccos(cos))
 
@@ -134,27 +138,49 @@ def compute_metrics(tel: Telemetry, mission: Any, *, extra: Mapping[str, Any] | 
     tel : the flight's telemetry from flight start. mission : ``missions.mission_file.Mission``
     (its events give the pulse windows and the payload / adaptation switch times).
     extra : run figures to include as they are (real-time factor, link counters ...).
+
+    The attitude figures are computed on the true attitude (top level) and again on the
+    vehicle's own estimate (``imu_estimate``: what the paper's figures show, "from IMU").
     """
+    out: dict[str, Any] = {"mission": mission.name,
+                           "flight_s": float(tel.t_s[-1]) if tel.n else 0.0, "ticks": tel.n}
+    out.update(_attitude_metrics(tel, mission, "true_"))
+    if all(f"est_q{c}" in tel for c in "wxyz"):
+        out["imu_estimate"] = _attitude_metrics(tel, mission, "est_")
+        est_err = angle_between_deg(tel.quat("true_"), tel.quat("est_"))
+        out["estimation_error"] = {"rms_deg": _rms(est_err),
+                                   "max_deg": float(est_err.max()) if tel.n else None}
+    if all(f"u{i}" in tel for i in range(1, 5)):
+        u = np.stack([tel.column(f"u{i}") for i in range(1, 5)], -1)
+        sat = np.any(u >= U_SATURATED, axis=-1)
+        out["rotor_saturation_pct"] = float(100.0 * np.mean(sat)) if tel.n else 0.0
+        out["u_max"] = float(u.max()) if tel.n else None
+    if extra:
+        out.update(extra)
+    return _finite(out)
+
+
+def _attitude_metrics(tel: Telemetry, mission: Any, prefix: str) -> dict[str, Any]:
     from controller.events import AdaptationSwitch, RollPulses
     from plant.events import AttachPayload, DetachPayload
 
     t = tel.t_s
-    true_q = tel.quat("true_")
-    err_cmd = angle_between_deg(true_q, tel.quat("cmd_"))
-    err_ref = angle_between_deg(true_q, tel.quat("ref_"))
-    tilt_err = tilt_error_deg(tel)
+    q = tel.quat(prefix)
+    euler = euler_zyx_deg(q)
+    roll, pitch = euler[:, 0], euler[:, 1]
+    err_cmd = angle_between_deg(q, tel.quat("cmd_"))
+    err_ref = angle_between_deg(q, tel.quat("ref_"))
+    tilt_err = tilt_error_deg(tel, prefix)
     end_s = float(t[-1]) if len(t) else 0.0
 
-    events = sorted(
-        [*mission.plant_events, *mission.controller_events], key=lambda e: e.t_us
-    )
+    events = sorted([*mission.plant_events, *mission.controller_events], key=lambda e: e.t_us)
     event_times = [e.t_us * 1e-6 for e in events]
 
     def next_event_after(t0: float) -> float:
         later = [x for x in event_times if x > t0 + 1e-9]
         return min(later) if later else end_s
 
-    out: dict[str, Any] = {"mission": mission.name, "flight_s": end_s, "ticks": tel.n}
+    out: dict[str, Any] = {}
     out["tracking"] = {
         "all": {**_err_stats(err_cmd, slice(None), "vs_cmd"),
                 **_err_stats(err_ref, slice(None), "vs_ref")},
@@ -168,8 +194,7 @@ def compute_metrics(tel: Telemetry, mission: Any, *, extra: Mapping[str, Any] | 
             adaptive_now = switches[i - 1].enabled
         sl = _window(t, bounds[i], bounds[i + 1])
         out["tracking"]["segments"].append({
-            "t0_s": bounds[i], "t1_s": bounds[i + 1],
-            "adaptive": adaptive_now,
+            "t0_s": bounds[i], "t1_s": bounds[i + 1], "adaptive": adaptive_now,
             **_err_stats(err_cmd, sl, "vs_cmd"), **_err_stats(err_ref, sl, "vs_ref"),
         })
 
@@ -178,10 +203,10 @@ def compute_metrics(tel: Telemetry, mission: Any, *, extra: Mapping[str, Any] | 
     out["steps"] = []
     for k, step in enumerate(steps):
         end_index = steps[k + 1].index if k + 1 < len(steps) else tel.n
-        resp = step_response(tel, step, end_index)
         out["steps"].append({
             "t_s": step.t_s, "from_deg": step.from_deg, "to_deg": step.to_deg,
-            "adaptive": bool(adaptive_col[step.index]), **resp,
+            "adaptive": bool(adaptive_col[step.index]),
+            **step_response(tel, step, end_index, roll),
         })
 
     out["pulses"] = []
@@ -208,11 +233,11 @@ def compute_metrics(tel: Telemetry, mission: Any, *, extra: Mapping[str, Any] | 
         t0 = ev.t_us * 1e-6
         t1 = next_event_after(t0)
         sl = _window(t, t0 + min(SETTLE_AFTER_EVENT_S, 0.5 * (t1 - t0)), t1)
-        roll_off = tel.column("true_roll_deg")[sl] - tel.column("ref_roll_deg")[sl]
-        pitch_off = tel.column("true_pitch_deg")[sl] - tel.column("ref_pitch_deg")[sl]
+        roll_off = roll[sl] - tel.column("ref_roll_deg")[sl]
+        pitch_off = pitch[sl] - tel.column("ref_pitch_deg")[sl]
         out["payload_events"].append({
-            "t_s": t0, "action": "attach_payload" if isinstance(ev, AttachPayload)
-            else "detach_payload",
+            "t_s": t0,
+            "action": "attach_payload" if isinstance(ev, AttachPayload) else "detach_payload",
             "window_s": [float(t[sl][0]) if len(t[sl]) else None, t1],
             "offset_roll_deg": float(np.mean(roll_off)) if len(roll_off) else None,
             "offset_pitch_deg": float(np.mean(pitch_off)) if len(pitch_off) else None,
@@ -238,11 +263,9 @@ def compute_metrics(tel: Telemetry, mission: Any, *, extra: Mapping[str, Any] | 
         steady = _window(t, t0 + min(SETTLE_AFTER_EVENT_S, 0.5 * (t1 - t0)), t1)
         out["adaptation_events"].append({
             "t_s": t0, "enabled": ev.enabled,
-            "tilt_before_deg": float(np.mean(tilt_err[before])) if len(tilt_err[before])
-            else None,
+            "tilt_before_deg": _mean_or_none(tilt_err[before]),
             "time_to_tilt_below_1deg_s": below_1,
-            "steady_tilt_mean_deg": float(np.mean(tilt_err[steady])) if len(tilt_err[steady])
-            else None,
+            "steady_tilt_mean_deg": _mean_or_none(tilt_err[steady]),
             "steady_tilt_max_deg": float(np.max(tilt_err[steady])) if len(tilt_err[steady])
             else None,
         })
@@ -251,20 +274,14 @@ def compute_metrics(tel: Telemetry, mission: Any, *, extra: Mapping[str, Any] | 
     hover = _window(t, min(0.5, first_event / 2), first_event)
     out["hover"] = {
         "window_s": [float(t[hover][0]) if len(t[hover]) else None, first_event],
-        "offset_roll_deg": float(np.mean(tel.column("true_roll_deg")[hover]))
-        if len(t[hover]) else None,
-        "offset_pitch_deg": float(np.mean(tel.column("true_pitch_deg")[hover]))
-        if len(t[hover]) else None,
+        "offset_roll_deg": _mean_or_none(roll[hover]),
+        "offset_pitch_deg": _mean_or_none(pitch[hover]),
     }
+    return out
 
-    if all(f"u{i}" in tel for i in range(1, 5)):
-        u = np.stack([tel.column(f"u{i}") for i in range(1, 5)], -1)
-        sat = np.any(u >= U_SATURATED, axis=-1)
-        out["rotor_saturation_pct"] = float(100.0 * np.mean(sat)) if tel.n else 0.0
-        out["u_max"] = float(u.max()) if tel.n else None
-    if extra:
-        out.update(extra)
-    return _finite(out)
+
+def _mean_or_none(x: np.ndarray) -> float | None:
+    return float(np.mean(x)) if len(x) else None
 
 
 def summarize_steps(steps: Sequence[Mapping[str, Any]], *, adaptive: bool | None = None

@@ -138,3 +138,20 @@ def test_pulse_windows_follow_the_pulse_train():
     assert all(p["window_s"] == pytest.approx(0.7) for p in m["pulses"])
     assert all(p["rms_vs_cmd_deg"] == pytest.approx(1.0, abs=1e-9) for p in m["pulses"])
     assert len(m["steps"]) == 6  # up and back for each pulse
+
+
+def test_the_imu_estimate_is_measured_like_the_truth():
+    # GIVEN a flight whose estimate reads level while the vehicle is 0.3 deg off in roll
+    # (an accelerometer bias of 0.3 deg of tilt, unobservable in hover)
+    t = np.arange(0, 2.0, DT) + DT
+    level = _quat_roll(np.zeros_like(t))
+    tel = _telemetry(t, _quat_roll(np.full_like(t, 0.3)), level, level)
+    cols = {n: tel.column(n) for n in tel.names()}
+    for i, c in enumerate("wxyz"):
+        cols[f"est_q{c}"] = level[:, i]
+    tel = Telemetry(cols)
+    m = compute_metrics(tel, _mission())
+    # THEN the truth shows the offset, the estimate does not, and their difference is reported
+    assert m["hover"]["offset_roll_deg"] == pytest.approx(0.3, abs=1e-9)
+    assert m["imu_estimate"]["hover"]["offset_roll_deg"] == pytest.approx(0.0, abs=1e-9)
+    assert m["estimation_error"]["rms_deg"] == pytest.approx(0.3, abs=1e-9)
