@@ -9,7 +9,8 @@ IMU every tick, magnetometer at 100 Hz, baro at 50 Hz, GPS at 10 Hz), median of 
 alone in plain floats and the same law written with numpy 3-vectors.
 
 Figures (µs): controller_step_us (adaptation on), controller_step_p90_us,
-controller_step_baseline_us (adaptation off), controller_law_us, controller_law_numpy_us;
+controller_step_baseline_us (adaptation off), controller_law_us, controller_law_numpy_us,
+controller_law_px4_us, controller_law_lee_us;
 then the ground link's (``controller.ground_link_bench``: its ``service()`` per loop pass).
 """
 
@@ -117,6 +118,37 @@ def _time_law(n: int) -> tuple[float, float]:
     return statistics.median(a) / 1e3, statistics.median(b) / 1e3
 
 
+def _time_peer_laws(n: int) -> dict[str, float]:
+    """Median cost of one call of each peer law on the inputs of ``_time_law``."""
+    from controller.law_lee import LeeGeometric
+    from controller.law_px4 import Px4Cascade
+    from controller.params import DesignParams, rotor_geometry
+
+    q = (0.98, 0.1, -0.15, 0.05)
+    nq = math.sqrt(sum(x * x for x in q))
+    q = tuple(x / nq for x in q)
+    qc = (0.99, 0.12, -0.05, 0.0)
+    nq = math.sqrt(sum(x * x for x in qc))
+    qc = tuple(x / nq for x in qc)
+    w, wc, wcd = (0.5, -0.3, 0.1), (0.4, -0.2, 0.0), (3.0, 1.0, -0.5)
+    design = DesignParams()
+    laws = {
+        "controller_law_px4_us": Px4Cascade(design, rotor_geometry("paper", design.arm_length_m),
+                                            1e-3),
+        "controller_law_lee_us": LeeGeometric(design),
+    }
+    clock = time.perf_counter_ns
+    out = {}
+    for key, law in laws.items():
+        times = []
+        for _ in range(n):
+            t0 = clock()
+            law.torque(q, w, qc, wc, wcd)
+            times.append(clock() - t0)
+        out[key] = statistics.median(times) / 1e3
+    return out
+
+
 def run(quick: bool = False) -> dict[str, float]:
     n = 2000 if quick else 20000
     warm = 500 if quick else 2000
@@ -130,6 +162,7 @@ def run(quick: bool = False) -> dict[str, float]:
         "controller_step_baseline_us": statistics.median(off) / 1e3,
         "controller_law_us": law,
         "controller_law_numpy_us": law_np,
+        **_time_peer_laws(n // 4),
     }
     # the ground link's own figures (its service() call runs in the same loop)
     from controller import ground_link_bench

@@ -37,6 +37,8 @@ from controller.estimator import FIELDS_RESET, ComplementaryFilter, EstimatorGai
 from controller.events import AdaptationSwitch, ControllerEvent
 from controller.hedging import MotorModel
 from controller.height import HeightGains, HeightHold
+from controller.law_lee import LeeGeometric, lee_gains
+from controller.law_px4 import Px4Cascade, px4_gains
 from controller.mrac import Mrac, MracGains
 from controller.parameters import make_param_table
 from controller.params import rotor_geometry
@@ -116,7 +118,15 @@ def _paper_law(core: FlightCore) -> AttitudeLaw:
 
 
 # Control laws by VehicleSetup.law; issue 6 registers "px4" and "lee" here.
-LAW_FACTORIES: dict[str, LawFactory] = {"paper": _paper_law}
+def _px4_law(core: FlightCore) -> AttitudeLaw:
+    return Px4Cascade(core.design, core.geometry, core.dt, px4_gains(core.params.get))
+
+
+def _lee_law(core: FlightCore) -> AttitudeLaw:
+    return LeeGeometric(core.design, lee_gains(core.params.get))
+
+
+LAW_FACTORIES: dict[str, LawFactory] = {"paper": _paper_law, "px4": _px4_law, "lee": _lee_law}
 
 
 class FlightCore:
@@ -152,6 +162,8 @@ class FlightCore:
         self.generator = TrajectoryGenerator(self.params.get("ATT_W0"), self.params.get("ATT_D"),
                                              self.dt, self._switch())
         self.law: AttitudeLaw = LAW_FACTORIES[setup.law](self)
+        self._sat_feedback = getattr(self.law, "saturation_feedback", None)
+        self._set_landed = getattr(self.law, "set_landed", None)
         self.mrac = Mrac(d, self._mrac_gains(), self.dt) if self._augment else None
         self.height = HeightHold(d.mass_kg, d.gravity_m_s2, self._height_gains(), self.dt)
         self._hover_f = d.weight_N / 4.0
@@ -231,8 +243,12 @@ class FlightCore:
             if hyst != (law.switch is not None) or (
                     hyst and law.switch.delta != p.get("ATT_HYST_DLT")):
                 law.switch = self._switch()
+        elif hasattr(law, "update_gains"):
+            law.update_gains(p.get)  # retune in flight, integrators kept
         else:
             self.law = LAW_FACTORIES[self.setup.law](self)
+        self._sat_feedback = getattr(self.law, "saturation_feedback", None)
+        self._set_landed = getattr(self.law, "set_landed", None)
         if self.mrac is not None:
             self.mrac.set_gains(self._mrac_gains())
         self.height.gains = self._height_gains()
@@ -473,6 +489,8 @@ class FlightCore:
             cmd_q, cmd_w, cmd_wd = q_c, wr, (0.0, 0.0, 0.0)
         else:
             cmd_q, cmd_w, cmd_wd = gen.step(q_r, hedge_C)
+        if self._set_landed is not None:  # PX4: no integration while on the ground
+            self._set_landed(self._h_est is not None and self._h_est < 0.1)
         tau_b = self.law.torque(q, w, cmd_q, cmd_w, cmd_wd)
         # MRAC (32)
         mr = self.mrac
@@ -500,6 +518,8 @@ class FlightCore:
                                             quat.tilt_cos(q), self._thrust_clip)
         # allocation (13), (22), ESC map
         res = self.alloc.allocate(tau_c[0], tau_c[1], tau_c[2], thrust)
+        if self._sat_feedback is not None:  # PX4's integrator anti-windup
+            self._sat_feedback(tau_c, res.tau_N_m)
         if res.saturation & SAT_THRUST:
             self._thrust_clip = 1 if thrust > res.thrust_total_N else -1
         else:

@@ -17,6 +17,8 @@ PX4's attitude_estimator_q (notes/control_plant.md §5), GPS aiding at 0.8 rad/s
 
 from __future__ import annotations
 
+from controller.law_lee import LEE_PARAM_SPECS
+from controller.law_px4 import PX4_PARAM_SPECS
 from controller.param_table import ParamSpec, ParamTable
 
 _B = dict(kind="int", unit="bool")
@@ -67,6 +69,9 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("EST_MAG_DECL", 0.05236, -3.1416, 3.1416, "rad", "magnetic declination"),
     ParamSpec("EST_HGT_W", 1.0, 0.1, 20.0, "rad/s", "baro/accel height filter crossover"),
     ParamSpec("EST_GND_ALT", 488.0, -500.0, 9000.0, "m", "ground altitude AMSL (baro reference)"),
+    # the peer laws of the comparison (issue 6): their modules own their defaults
+    *PX4_PARAM_SPECS,
+    *LEE_PARAM_SPECS,
 )
 
 

@@ -193,7 +193,17 @@ def test_adaptation_switch_is_refused_without_the_augmentation():
     assert not res.accepted and "MRAC" in res.reason
 
 
-def test_unavailable_law_is_refused_at_construction():
-    # GIVEN a setup asking for a peer law not in this build
+def test_unavailable_law_is_refused_at_construction(monkeypatch):
+    # GIVEN a build without the Lee law WHEN a setup asks for it THEN refused, naming it
+    import controller.flight_core as fc
+
+    monkeypatch.delitem(fc.LAW_FACTORIES, "lee")
     with pytest.raises(ValueError, match="not available"):
         FlightCore(VehicleSetup(law="lee"))
+
+
+@pytest.mark.parametrize("law", ["paper", "px4", "lee"])
+def test_every_registered_law_builds(law):
+    # GIVEN each law of the comparison WHEN a flight core is built with it THEN it is that law
+    core = FlightCore(VehicleSetup(law=law))
+    assert core.law.name == law
