@@ -190,7 +190,8 @@ class FlightCore:
         self._thrust_clip = 0
         self._thrust_star = 0.0
         self.counters = {"ticks": 0, "bad_sensor_frames": 0, "truth_stale_ticks": 0,
-                         "non_increasing_time": 0}
+                         "non_increasing_time": 0, "refused_gains": 0}
+        self.gain_error = ""
         self._log = self._idle_row(0)
 
     # -- parameters ----------------------------------------------------------------------
@@ -244,7 +245,11 @@ class FlightCore:
                     hyst and law.switch.delta != p.get("ATT_HYST_DLT")):
                 law.switch = self._switch()
         elif hasattr(law, "update_gains"):
-            law.update_gains(p.get)  # retune in flight, integrators kept
+            try:
+                law.update_gains(p.get)  # retune in flight, integrators kept
+            except ValueError as exc:  # e.g. a filter cutoff above half the tick rate
+                self.counters["refused_gains"] += 1
+                self.gain_error = str(exc)  # the law keeps flying its previous gains
         else:
             self.law = LAW_FACTORIES[self.setup.law](self)
         self._sat_feedback = getattr(self.law, "saturation_feedback", None)

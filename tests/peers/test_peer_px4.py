@@ -438,3 +438,17 @@ def test_authority_scaling_makes_the_same_gains_softer():
     px4 = fly_step(Px4Cascade(DESIGN, GEOMETRY, DT))
     # THEN the inner loop is slower against the motor lag: the overshoot grows by > 5 points
     assert soft.overshoot_pct(20.0) > px4.overshoot_pct(20.0) + 5.0
+
+
+def test_an_impossible_filter_cutoff_does_not_stop_the_flight_core():
+    # GIVEN the PX4 law at 250 Hz WHEN the D-term cutoff is set above half the tick rate
+    from controller.flight_core import FlightCore
+    from controller.setup import VehicleSetup
+
+    core = FlightCore(VehicleSetup(law="px4", rate_hz=250))
+    before = core.law
+    core.params.set("PX4_DGYRO_CUT", 150.0)
+    core.params_changed()
+    # THEN the law keeps its gains, and the refusal is counted and explained
+    assert core.law is before
+    assert core.counters["refused_gains"] == 1 and "150" in core.gain_error
