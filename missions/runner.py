@@ -54,6 +54,7 @@ class RunOptions:
         pseudo-terminal pair is made and the vehicle gets the other end.
     gcs_url : an extra ground link of the vehicle (QGroundControl, MAVProxy); None: none.
     progress : stream for progress lines (None: quiet).
+    plots : write plots/*.png (batch runs may skip them).
     """
 
     out_dir: Path
@@ -66,6 +67,7 @@ class RunOptions:
     gcs_url: str | None = "udpout:127.0.0.1:14550"
     progress: TextIO | None = field(default=sys.stderr, repr=False)
     python: str = sys.executable
+    plots: bool = True
 
 
 @dataclass(frozen=True)
@@ -386,7 +388,7 @@ def _outputs(mission: Mission, out: Path, extra: dict[str, Any], wall_s: float,
     extra = dict(extra, run_wall_s=wall_s, rows=rows)
     metrics = compute_metrics(tel, mission, extra=extra)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
-    plots = write_plots(tel, mission, out / "plots")
+    plots = write_plots(tel, mission, out / "plots") if options.plots else []
     _say(options, f"run: {mission.name}: {rows} ticks, {flight_s:.2f} s of flight, "
                   f"{extra.get('real_time_factor') or float('nan'):.1f}x real time; outputs "
                   f"in {out}")
