@@ -1,68 +1,90 @@
-"""Per-tick CSV logs that cost almost nothing in the 1 kHz loop and survive a killed run.
+"""Per-tick logs that cost about a microsecond a row in the 1 kHz loop and survive a killed run.
 
-``TickLog.append(row)`` stores a tuple; every ``flush_every`` rows (and on ``close``) the
-buffer is formatted and written with ``repr`` of each value, which is exact and
-deterministic, so two identical runs give byte-identical files. A run killed with SIGKILL
-loses at most the last ``flush_every`` rows; every written line is complete (the file is
-written in whole-line chunks and flushed).
+During the flight ``TickLog.append(row)`` packs the row's numbers into a float64 buffer;
+every ``flush_every`` rows the buffer is appended to ``<path>.bin`` (a one-line JSON header
+with the column names, then fixed-size little-endian records) and flushed, so a run killed
+with SIGKILL leaves every row up to the last flush, in whole records. ``close()`` writes the
+CSV ``path`` from it (shortest exact ``repr`` of each value, integral values without ``.0``)
+and removes the binary file: two identical runs give byte-identical CSV files.
+
+Formatting a row of 30-60 floats as text costs 15-35 µs in CPython, more than the whole plant
+tick; that is why the text is written after the flight, not in the loop.
+``read_ticklog(path)`` reads either form (the CSV, or the binary a killed run left).
 """
 
 from __future__ import annotations
 
+import json
 import os
+import sys
+from array import array
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
+_MAGIC = "quadhil-ticklog-1"
+
 
 class TickLog:
-    """Append-only CSV log with a fixed header.
+    """Append-only per-tick log with a fixed header.
 
-    columns : names of the columns, the first is usually ``t_us``.
-    path : file to write; parent folders are created.
+    path : the CSV to produce; the flight writes ``<path>.bin`` meanwhile.
+    columns : names of the columns (the first is usually ``t_us``).
     flush_every : rows buffered before a write (1000 ticks = 1 s at 1 kHz).
+    Values must be numbers (bool, int, float, numpy scalars); ints are exact up to 2**53.
     """
 
     def __init__(self, path: str | os.PathLike, columns: Sequence[str], *, flush_every: int = 1000):
         if flush_every < 1:
             raise ValueError(f"flush_every must be >= 1, got {flush_every}")
         self.path = Path(path)
+        self.bin_path = self.path.with_name(self.path.name + ".bin")
         self.columns = tuple(columns)
         self._n = len(self.columns)
-        self._rows: list[tuple] = []
-        self._flush_every = flush_every
+        self._flush_at = flush_every * self._n
+        self._buf = array("d")
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "w", encoding="ascii", newline="\n")  # noqa: SIM115
-        self._file.write(",".join(self.columns) + "\n")
+        self._file = open(self.bin_path, "wb")  # noqa: SIM115 (closed by close())
+        header = json.dumps({"format": _MAGIC, "columns": list(self.columns)})
+        self._file.write(header.encode("ascii") + b"\n")
         self._file.flush()
         self.rows_written = 0
+        self._closed = False
 
-    def append(self, row: tuple) -> None:
-        """Add one row (a tuple of numbers, as many as there are columns)."""
-        self._rows.append(row)
-        if len(self._rows) >= self._flush_every:
+    def append(self, row: Sequence[float]) -> None:
+        """Add one row (as many numbers as there are columns)."""
+        if len(row) != self._n:
+            raise ValueError(
+                f"{self.path}: row of {len(row)} values for {self._n} columns "
+                f"({', '.join(self.columns[:3])}, ...)"
+            )
+        buf = self._buf
+        buf.extend(row)
+        if len(buf) >= self._flush_at:
             self.flush()
 
     def flush(self) -> None:
-        if not self._rows or self._file.closed:
+        if self._closed or not self._buf:
             return
-        n = self._n
-        lines = []
-        for row in self._rows:
-            if len(row) != n:
-                raise ValueError(
-                    f"{self.path}: row of {len(row)} values for {n} columns ({self.columns[:3]}...)"
-                )
-            lines.append(",".join(map(_fmt, row)))
-        self._file.write("\n".join(lines) + "\n")
+        buf = self._buf
+        if sys.byteorder != "little":
+            buf.byteswap()
+        self._file.write(buf.tobytes())
         self._file.flush()
-        self.rows_written += len(self._rows)
-        self._rows.clear()
+        self.rows_written += len(buf) // self._n
+        del buf[:]
 
     def close(self) -> None:
-        if self._file.closed:
+        """Flush, then write the CSV and remove the binary file."""
+        if self._closed:
             return
         self.flush()
         self._file.close()
+        self._closed = True
+        columns, data = _read_bin(self.bin_path)
+        write_csv(self.path, columns, data)
+        self.bin_path.unlink()
 
     def __enter__(self) -> TickLog:
         return self
@@ -71,16 +93,49 @@ class TickLog:
         self.close()
 
 
-def _fmt(value: object) -> str:
-    # float.__repr__ also for numpy.float64 (a float subclass whose repr reads "np.float64(..)")
-    if isinstance(value, float):
-        return float.__repr__(value)
-    if isinstance(value, bool):
-        return "1" if value else "0"
-    if isinstance(value, int):
-        return int.__repr__(value)
-    if hasattr(value, "__index__"):  # numpy integers
-        return str(int(value))
-    if isinstance(value, str):
-        return value
-    raise TypeError(f"tick log value {value!r} of type {type(value).__name__} is not a number")
+def _fmt(v: float) -> str:
+    s = float.__repr__(v)
+    return s[:-2] if s.endswith(".0") else s
+
+
+def write_csv(path: str | os.PathLike, columns: Sequence[str], data: np.ndarray) -> None:
+    """Rows of ``data`` (N x len(columns)) as CSV, exact and deterministic."""
+    with open(path, "w", encoding="ascii", newline="\n") as f:
+        f.write(",".join(columns) + "\n")
+        lines = []
+        for row in data.tolist():
+            lines.append(",".join(map(_fmt, row)))
+            if len(lines) >= 5000:
+                f.write("\n".join(lines) + "\n")
+                lines.clear()
+        if lines:
+            f.write("\n".join(lines) + "\n")
+
+
+def _read_bin(path: Path) -> tuple[list[str], np.ndarray]:
+    with open(path, "rb") as f:
+        header = json.loads(f.readline().decode("ascii"))
+        if header.get("format") != _MAGIC:
+            raise ValueError(f"{path}: not a quadhil tick log ({header.get('format')!r})")
+        columns = header["columns"]
+        raw = f.read()
+    n = len(columns)
+    whole = len(raw) // (8 * n) * (8 * n)  # a killed writer may leave a partial record
+    data = np.frombuffer(raw[:whole], dtype="<f8").reshape(-1, n)
+    return columns, data
+
+
+def read_ticklog(path: str | os.PathLike) -> tuple[list[str], np.ndarray]:
+    """(columns, N x len(columns) float array) of a tick log: its CSV, or, when the run was
+    killed before it could write one, the binary ``<path>.bin`` up to the last whole row."""
+    path = Path(path)
+    if path.is_file():
+        with open(path, encoding="ascii") as f:
+            columns = f.readline().strip().split(",")
+            rows = [line.split(",") for line in f.read().splitlines()]
+        rows = [r for r in rows if len(r) == len(columns)]
+        return columns, np.array(rows, dtype=float).reshape(-1, len(columns))
+    binary = path.with_name(path.name + ".bin")
+    if binary.is_file():
+        return _read_bin(binary)
+    raise FileNotFoundError(f"{path}: no tick log (nor {binary.name})")

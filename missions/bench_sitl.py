@@ -95,8 +95,9 @@ def _fly_two_processes(mission_path: Path, folder: Path, realtime: bool, timeout
 
 
 def _fly_memory(text: str) -> float:
-    from controller.flight_core import FlightCore
+    from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
     from hil_bridge.records import ActuatorFrame
+    from hil_bridge.ticklog import TickLog
     from missions.mission_file import parse_mission
     from plant.simulator_link import run_memory
 
@@ -104,19 +105,20 @@ def _fly_memory(text: str) -> float:
     core = FlightCore(mission.vehicle_setup(), frame_type=ActuatorFrame)
     core.arm()
     step, set_gps, log_row = core.step, core.set_gps, core.log_row
-    rows = []  # the vehicle's tick log, kept in memory as a run keeps it in its buffer
-    append = rows.append
-
-    def answer(sensor, truth, gps):
-        if gps is not None:
-            set_gps(gps)
-        act = step(sensor, truth)
-        append(log_row())
-        return act
-
     with tempfile.TemporaryDirectory() as tmp:
+        vlog = TickLog(Path(tmp) / "vehicle.csv", VEHICLE_LOG_COLUMNS)
+        append = vlog.append
+
+        def answer(sensor, truth, gps):
+            if gps is not None:
+                set_gps(gps)
+            act = step(sensor, truth)
+            append(log_row())
+            return act
+
         res = run_memory(mission.plant_setup(), answer, log_path=Path(tmp) / "plant.csv",
                          tlog_path=Path(tmp) / "flight.tlog")
+        vlog.close()
     return res.real_time_factor
 
 

@@ -16,7 +16,6 @@ generator's command q_c (``cmd_q*``), the reference q_r (``ref_q*``) and the mis
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -44,11 +43,9 @@ class Telemetry:
 
     @classmethod
     def from_csv(cls, path: str | Path) -> Telemetry:
-        with open(path, newline="", encoding="ascii") as f:
-            reader = csv.reader(f)
-            header = next(reader)
-            rows = [r for r in reader if len(r) == len(header)]
-        data = np.array(rows, dtype=float).reshape(-1, len(header))
+        from hil_bridge.ticklog import read_ticklog
+
+        header, data = read_ticklog(path)
         return cls({name: data[:, i] for i, name in enumerate(header)})
 
     def __contains__(self, name: str) -> bool:

@@ -149,10 +149,10 @@ def _fly_in_memory(mission: Mission, out: Path, options: RunOptions) -> dict[str
         raise RunError(f"{mission.name}: in-memory flight failed: {exc}") from exc
     finally:
         vlog.close()
-    wall = time.perf_counter() - t0
     return {
         "link": "memory", "mode": "lockstep", "plant_ticks": res.ticks,
-        "flight_wall_s": wall, "real_time_factor": res.sim_time_s / wall if wall else None,
+        "flight_wall_s": res.wall_time_s, "real_time_factor": res.real_time_factor,
+        "run_memory_wall_s": time.perf_counter() - t0,
         "link_counters": {"plant": _counters_dict(res.counters)},
     }
 

@@ -10,12 +10,11 @@ identical runs give byte-identical files.
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 
-from hil_bridge.ticklog import TickLog
+from hil_bridge.ticklog import read_ticklog, write_csv
 from missions.attitude_arrays import euler_zyx_deg
 
 # telemetry column <- (source, column); "plant" or "vehicle" logs, or derived (None)
@@ -69,22 +68,13 @@ class TelemetryError(RuntimeError):
 
 
 def read_log(path: str | Path) -> tuple[list[str], np.ndarray]:
-    """A tick log as (header, float array); a partial last line (killed run) is skipped."""
-    path = Path(path)
-    if not path.is_file():
-        raise TelemetryError(f"{path}: log not found")
-    with open(path, newline="", encoding="ascii") as f:
-        reader = csv.reader(f)
-        try:
-            header = next(reader)
-        except StopIteration:
-            raise TelemetryError(f"{path}: empty log") from None
-        rows = [r for r in reader if len(r) == len(header)]
+    """A tick log as (header, float array): the CSV, or the binary a killed run left."""
     try:
-        data = np.array(rows, dtype=float).reshape(-1, len(header))
+        return read_ticklog(path)
+    except FileNotFoundError as exc:
+        raise TelemetryError(str(exc)) from None
     except ValueError as exc:
-        raise TelemetryError(f"{path}: not numeric: {exc}") from None
-    return header, data
+        raise TelemetryError(f"{path}: not a tick log: {exc}") from None
 
 
 def merge_logs(plant_csv: str | Path, vehicle_csv: str | Path, out_csv: str | Path) -> int:
@@ -120,10 +110,6 @@ def merge_logs(plant_csv: str | Path, vehicle_csv: str | Path, out_csv: str | Pa
     euler = euler_zyx_deg(q_true)
     cols["true_roll_deg"], cols["true_pitch_deg"], cols["true_yaw_deg"] = euler.T
     cols["height_m"] = -cols["pos_d_m"]
-    ints = {"t_us", "adaptive", "armed", "saturation"}
-    with TickLog(out_csv, TELEMETRY_COLUMNS, flush_every=5000) as log:
-        columns = [cols[c] for c in TELEMETRY_COLUMNS]
-        for i in range(len(common)):
-            log.append(tuple(int(col[i]) if name in ints else float(col[i])
-                             for name, col in zip(TELEMETRY_COLUMNS, columns)))
+    write_csv(out_csv, TELEMETRY_COLUMNS, np.stack([np.asarray(cols[c], dtype=float)
+                                                    for c in TELEMETRY_COLUMNS], axis=-1))
     return len(common)

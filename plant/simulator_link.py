@@ -207,6 +207,7 @@ class PlantLoop:
                 ended = self._run_lockstep(max_ticks)
             else:
                 ended = self._run_realtime(max_ticks)
+            result = self.result(ended)  # the flight's wall time, before the log is written
         finally:
             self.close_log()
         if ended == "peer_lost" and self.sim.setup.duration_s is not None:
@@ -215,7 +216,7 @@ class PlantLoop:
                 f"before the end of the mission ({self.sim.setup.duration_s} s)\n"
                 + self.link.counters.snapshot().format(self.link.transport.url)
             )
-        return self.result(ended)
+        return result
 
     def result(self, ended: str) -> PlantRunResult:
         sim = self.sim
