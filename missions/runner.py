@@ -33,6 +33,7 @@ from missions.mission_file import Mission
 
 SERIAL_BAUD = 2_000_000  # 1 kHz HIL needs > 1.03 Mbaud (the armed actuator frame is 93 B)
 PLANT_BOOT_TIMEOUT_S = 60.0
+_PLANT_PROGRESS = ("plant: mission t", "plant: waiting")  # the plant's progress lines
 
 
 class RunError(RuntimeError):
@@ -328,7 +329,7 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                     "--summary-json", str(out / "plant_summary.json")]
             t0 = time.perf_counter()
             plant = _start("plant", argv, out / "plant.log", options,
-                           echo=lambda line: line.startswith("plant: t"))
+                           echo=lambda line: line.startswith(_PLANT_PROGRESS))
             timeout_s = 60.0 + 20.0 * mission.duration_s
             try:
                 rc = plant.popen.wait(timeout_s)
