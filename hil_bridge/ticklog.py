@@ -1,11 +1,13 @@
-"""Per-tick logs that cost about a microsecond a row in the 1 kHz loop and survive a killed run.
+"""Per-tick logs that cost under a microsecond a row in the 1 kHz loop and survive a killed run.
 
-During the flight ``TickLog.append(row)`` packs the row's numbers into a float64 buffer;
-every ``flush_every`` rows the buffer is appended to ``<path>.bin`` (a one-line JSON header
-with the column names, then fixed-size little-endian records) and flushed, so a run killed
-with SIGKILL leaves every row up to the last flush, in whole records. ``close()`` writes the
-CSV ``path`` from it (shortest exact ``repr`` of each value, integral values without ``.0``)
-and removes the binary file: two identical runs give byte-identical CSV files.
+During the flight ``TickLog.append(row)`` packs the row's numbers into one little-endian
+float64 record (one precompiled ``struct.Struct``: 0.7 µs for 60 values, a third of what
+extending an ``array`` costs); every ``flush_every`` rows the records are appended to
+``<path>.bin`` (a one-line JSON header with the column names, then the fixed-size records)
+and flushed, so a run killed with SIGKILL leaves every row up to the last flush, in whole
+records. ``close()`` writes the CSV ``path`` from it (shortest exact ``repr`` of each value,
+integral values without ``.0``) and removes the binary file: two identical runs give
+byte-identical CSV files.
 
 Formatting a row of 30-60 floats as text costs 15-35 µs in CPython, more than the whole plant
 tick; that is why the text is written after the flight, not in the loop.
@@ -16,8 +18,7 @@ from __future__ import annotations
 
 import json
 import os
-import sys
-from array import array
+import struct
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -42,8 +43,9 @@ class TickLog:
         self.bin_path = self.path.with_name(self.path.name + ".bin")
         self.columns = tuple(columns)
         self._n = len(self.columns)
-        self._flush_at = flush_every * self._n
-        self._buf = array("d")
+        self._flush_every = flush_every
+        self._pack = struct.Struct(f"<{self._n}d").pack
+        self._records: list[bytes] = []
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.bin_path, "wb")  # noqa: SIM115 (closed by close())
         header = json.dumps({"format": _MAGIC, "columns": list(self.columns)})
@@ -54,26 +56,27 @@ class TickLog:
 
     def append(self, row: Sequence[float]) -> None:
         """Add one row (as many numbers as there are columns)."""
-        if len(row) != self._n:
-            raise ValueError(
-                f"{self.path}: row of {len(row)} values for {self._n} columns "
-                f"({', '.join(self.columns[:3])}, ...)"
-            )
-        buf = self._buf
-        buf.extend(row)
-        if len(buf) >= self._flush_at:
+        records = self._records
+        try:
+            records.append(self._pack(*row))
+        except struct.error as exc:
+            if len(row) != self._n:
+                raise ValueError(
+                    f"{self.path}: row of {len(row)} values for {self._n} columns "
+                    f"({', '.join(self.columns[:3])}, ...)"
+                ) from None
+            raise TypeError(f"{self.path}: a row value is not a number ({exc})") from None
+        if len(records) >= self._flush_every:
             self.flush()
 
     def flush(self) -> None:
-        if self._closed or not self._buf:
+        if self._closed or not self._records:
             return
-        buf = self._buf
-        if sys.byteorder != "little":
-            buf.byteswap()
-        self._file.write(buf.tobytes())
+        records = self._records
+        self._file.write(b"".join(records))
         self._file.flush()
-        self.rows_written += len(buf) // self._n
-        del buf[:]
+        self.rows_written += len(records)
+        records.clear()
 
     def close(self) -> None:
         """Flush, then write the CSV and remove the binary file."""

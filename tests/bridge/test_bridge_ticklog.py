@@ -1,0 +1,68 @@
+"""Per-tick logs: exact values, the binary a killed run leaves, bad rows refused."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from hil_bridge.ticklog import TickLog, read_ticklog
+
+COLUMNS = ("t_us", "a", "b", "flag")
+
+
+def test_rows_come_back_exactly_from_the_csv(tmp_path):
+    # GIVEN rows of ints, awkward floats, a NaN and a bool, logged and closed
+    rows = [(1000, 0.1, -1.0e-300, True), (2000, math.pi, math.nan, False),
+            (2**53, 1.0 / 3.0, 123456789.125, 1)]
+    path = tmp_path / "log.csv"
+    with TickLog(path, COLUMNS, flush_every=2) as log:
+        for r in rows:
+            log.append(r)
+    # THEN the CSV holds every value exactly (integral ones without ".0") and no binary is left
+    columns, data = read_ticklog(path)
+    assert columns == list(COLUMNS)
+    want = np.array(rows, dtype=float)
+    assert np.array_equal(data, want, equal_nan=True)
+    assert path.read_text().splitlines()[1] == "1000,0.1,-1e-300,1"
+    assert not (tmp_path / "log.csv.bin").exists()
+
+
+def test_a_killed_writer_leaves_the_rows_up_to_the_last_flush(tmp_path):
+    # GIVEN a process that logs 25 rows with a flush every 10 and is then killed (SIGKILL)
+    path = tmp_path / "k.csv"
+    code = textwrap.dedent(f"""
+        import os, signal
+        from hil_bridge.ticklog import TickLog
+        log = TickLog({str(path)!r}, ("t_us", "x"), flush_every=10)
+        for k in range(25):
+            log.append((k, k * 0.5))
+        os.kill(os.getpid(), signal.SIGKILL)
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], timeout=30,
+                          cwd=os.path.dirname(os.path.dirname(os.path.dirname(__file__))))
+    assert proc.returncode == -9
+    # THEN no CSV, but the binary reads back as the first 20 rows, exactly
+    assert not path.exists()
+    columns, data = read_ticklog(path)
+    assert columns == ["t_us", "x"]
+    assert np.array_equal(data, np.array([(k, k * 0.5) for k in range(20)]))
+
+
+def test_a_row_of_the_wrong_length_is_refused_naming_the_counts(tmp_path):
+    # GIVEN a log of 4 columns  WHEN a row of 3 values comes  THEN a clear error
+    with TickLog(tmp_path / "w.csv", COLUMNS) as log, pytest.raises(
+            ValueError, match="row of 3 values for 4 columns"):
+        log.append((1, 2.0, 3.0))
+
+
+def test_a_value_that_is_not_a_number_is_refused(tmp_path):
+    # GIVEN a log  WHEN a row holds None  THEN a TypeError, nothing is replaced by zero
+    with TickLog(tmp_path / "n.csv", COLUMNS) as log, pytest.raises(TypeError,
+                                                                     match="not a number"):
+        log.append((1, None, 3.0, 0))
