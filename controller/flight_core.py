@@ -93,9 +93,8 @@ def _xyz(prefix: str, suffix: str = "") -> tuple[str, str, str]:
 VEHICLE_LOG_COLUMNS: tuple[str, ...] = (
     "t_us", "mission_t_us", "armed", "adaptive",
     "est_qw", "est_qx", "est_qy", "est_qz", "est_p_rad_s", "est_q_rad_s", "est_r_rad_s",
-    "cmd_qw", "cmd_qx", "cmd_qy", "cmd_qz", "cmd_roll_deg", "cmd_pitch_deg", "cmd_yaw_deg",
-    "cmd_p_rad_s", "cmd_q_rad_s", "cmd_r_rad_s",
-    "ref_qw", "ref_qx", "ref_qy", "ref_qz", "ref_roll_deg", "ref_pitch_deg", "ref_yaw_deg",
+    "cmd_qw", "cmd_qx", "cmd_qy", "cmd_qz", "cmd_p_rad_s", "cmd_q_rad_s", "cmd_r_rad_s",
+    "ref_qw", "ref_qx", "ref_qy", "ref_qz",
     "height_sp_m", "height_est_m", "vz_up_est_m_s",
     "u1", "u2", "u3", "u4",
     "theta1_hat", "theta2_hat", "theta3_hat",
@@ -107,6 +106,9 @@ VEHICLE_LOG_COLUMNS: tuple[str, ...] = (
     "thrust_cmd_N", "thrust_ach_N", "saturation",
     *_xyz("gyro_bias", "_rad_s"),
 )
+"""Columns of ``vehicle.csv``. Attitudes are logged as quaternions only: the ZYX Euler angles
+of DESIGN §7 (``cmd_roll_deg`` ...) cost two conversions a tick and are derived after the
+flight from ``cmd_q*`` and ``ref_q*`` by ``missions.telemetry``."""
 
 LawFactory = Callable[["FlightCore"], AttitudeLaw]
 
@@ -566,9 +568,8 @@ class FlightCore:
         return (
             t, mission_t, 1, 1 if self.adaptive else 0,
             q[0], q[1], q[2], q[3], w[0], w[1], w[2],
-            cmd_q[0], cmd_q[1], cmd_q[2], cmd_q[3], *self._euler_deg(cmd_q),
-            cmd_w[0], cmd_w[1], cmd_w[2],
-            q_r[0], q_r[1], q_r[2], q_r[3], *self._euler_deg(q_r),
+            cmd_q[0], cmd_q[1], cmd_q[2], cmd_q[3], cmd_w[0], cmd_w[1], cmd_w[2],
+            q_r[0], q_r[1], q_r[2], q_r[3],
             h_sp if h_sp is not None else math.nan,
             self._h_est if self._h_est is not None else math.nan, self._vz_est,
             u[0], u[1], u[2], u[3],
@@ -579,11 +580,6 @@ class FlightCore:
             res.thrust_total_N, ach[3], res.saturation,
             b[0], b[1], b[2],
         )
-
-    @staticmethod
-    def _euler_deg(q: quat.Quat) -> tuple[float, float, float]:
-        r, p, y = quat.to_euler_zyx(q)
-        return (math.degrees(r), math.degrees(p), math.degrees(y))
 
     def _idle_row(self, t: int) -> tuple:
         q, w = self._q_est, self._w_est

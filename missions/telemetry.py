@@ -4,12 +4,14 @@ The plant writes ``plant.csv`` (``plant.simulator.PLANT_LOG_COLUMNS``), the vehi
 ``vehicle.csv`` (``controller.flight_core.VEHICLE_LOG_COLUMNS``); both rows of a tick carry
 the same ``t_us``. The join keeps the ticks both ends completed from flight start on
 (``mission_t_us >= 0``), puts mission time in ``t_s``, adds the ZYX Euler angles of the
-true attitude and the true height, and writes every value with ``repr`` so that two
-identical runs give byte-identical files.
+true attitude, of the command q_c and of the reference q_r (the vehicle logs quaternions
+only) and the true height, and writes every value with ``repr`` so that two identical runs
+give byte-identical files.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -28,9 +30,8 @@ _FROM_PLANT = (
 )
 _FROM_VEHICLE = (
     "est_qw", "est_qx", "est_qy", "est_qz", "est_p_rad_s", "est_q_rad_s", "est_r_rad_s",
-    "cmd_qw", "cmd_qx", "cmd_qy", "cmd_qz", "cmd_roll_deg", "cmd_pitch_deg", "cmd_yaw_deg",
-    "cmd_p_rad_s", "cmd_q_rad_s", "cmd_r_rad_s",
-    "ref_qw", "ref_qx", "ref_qy", "ref_qz", "ref_roll_deg", "ref_pitch_deg", "ref_yaw_deg",
+    "cmd_qw", "cmd_qx", "cmd_qy", "cmd_qz", "cmd_p_rad_s", "cmd_q_rad_s", "cmd_r_rad_s",
+    "ref_qw", "ref_qx", "ref_qy", "ref_qz",
     "height_sp_m", "height_est_m",
     "theta1_hat", "theta2_hat", "theta3_hat", "lambda1_hat", "lambda2_hat", "lambda3_hat",
     "taud1_hat", "taud2_hat", "taud3_hat", "adaptive", "armed",
@@ -61,6 +62,22 @@ TELEMETRY_COLUMNS: tuple[str, ...] = (
     "saturation",
     "dist_tx_N_m", "dist_ty_N_m", "dist_tz_N_m",
 )
+
+
+_atan2 = np.frompyfunc(math.atan2, 2, 1)
+_asin = np.frompyfunc(math.asin, 1, 1)
+
+
+def euler_zyx_deg_libm(q: np.ndarray) -> np.ndarray:
+    """(N, 4) quaternions -> (N, 3) ZYX roll, pitch, yaw [deg], bit for bit what the flight
+    core's ``controller.quat.to_euler_zyx`` and ``math.degrees`` give for each row: the same
+    arithmetic with the math module's atan2/asin (numpy's vectorised arctan2 and arcsin can
+    differ from them in the last bit). About 2 µs a row."""
+    w, x, y, z = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    roll = _atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = _asin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    yaw = _atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return np.degrees(np.stack((roll, pitch, yaw), axis=-1).astype(float))
 
 
 class TelemetryError(RuntimeError):
@@ -109,6 +126,10 @@ def merge_logs(plant_csv: str | Path, vehicle_csv: str | Path, out_csv: str | Pa
     q_true = np.stack([cols[f"true_q{c}"] for c in "wxyz"], -1)
     euler = euler_zyx_deg(q_true)
     cols["true_roll_deg"], cols["true_pitch_deg"], cols["true_yaw_deg"] = euler.T
+    for src in ("cmd", "ref"):
+        q = np.stack([cols[f"{src}_q{c}"] for c in "wxyz"], -1)
+        angles = euler_zyx_deg_libm(q)
+        cols[f"{src}_roll_deg"], cols[f"{src}_pitch_deg"], cols[f"{src}_yaw_deg"] = angles.T
     cols["height_m"] = -cols["pos_d_m"]
     write_csv(out_csv, TELEMETRY_COLUMNS, np.stack([np.asarray(cols[c], dtype=float)
                                                     for c in TELEMETRY_COLUMNS], axis=-1))

@@ -86,7 +86,7 @@ def fly(plant_setup, vehicle_setup: VehicleSetup, *, truth_interval_us: int | No
     for i, name in enumerate(VEHICLE_LOG_COLUMNS):
         key = f"cmd_{name}" if name in ("u1", "u2", "u3", "u4") else name
         cols[key] = v[:, i]
-    for src in ("true_", "est_"):
+    for src in ("true_", "est_", "cmd_", "ref_"):  # the vehicle logs quaternions only
         w, x, y, z = (cols[f"{src}q{c}"] for c in "wxyz")
         cols[f"{src}roll_deg"] = np.degrees(np.arctan2(2 * (w * x + y * z),
                                                        1 - 2 * (x * x + y * y)))

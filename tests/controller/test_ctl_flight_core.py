@@ -33,6 +33,20 @@ def _core(**kw) -> FlightCore:
     return FlightCore(VehicleSetup(**kw), frame_type=ActuatorFrame)
 
 
+def _ref_euler_deg(row: dict) -> tuple[float, float, float]:
+    """ZYX Euler angles [deg] of the logged reference q_r (the log holds quaternions only)."""
+    q = (row["ref_qw"], row["ref_qx"], row["ref_qy"], row["ref_qz"])
+    return tuple(math.degrees(a) for a in quat.to_euler_zyx(q))  # type: ignore[return-value]
+
+
+def test_the_log_row_holds_attitudes_as_quaternions_only():
+    # GIVEN the vehicle log columns  THEN q_c and q_r are there, their Euler angles are not
+    # (missions.telemetry derives them after the flight)
+    for name in ("cmd_qw", "cmd_qz", "ref_qw", "ref_qz"):
+        assert name in VEHICLE_LOG_COLUMNS
+    assert not [c for c in VEHICLE_LOG_COLUMNS if c.endswith("_deg")]
+
+
 def test_actuator_bits_agree_with_the_bridge():
     # GIVEN the core's copies of the HIL_ACTUATOR_CONTROLS bits  THEN they equal the bridge's
     assert fc.MODE_FLAG_SAFETY_ARMED == records.MODE_FLAG_SAFETY_ARMED
@@ -86,7 +100,8 @@ def test_arming_mid_run_starts_from_the_current_state():
     assert row["height_sp_m"] == pytest.approx(2.3, abs=0.02)
     assert row["height_sp_m"] == pytest.approx(row["height_est_m"], abs=1e-3)
     assert (row["lambda1_hat"], row["taud1_hat"]) == (core.design.lambda_D[0], 0.0)
-    assert row["ref_roll_deg"] == 0.0 and row["ref_yaw_deg"] == pytest.approx(40.0, abs=0.5)
+    ref_roll, _, ref_yaw = _ref_euler_deg(row)
+    assert ref_roll == 0.0 and ref_yaw == pytest.approx(40.0, abs=0.5)
 
 
 def test_disarm_returns_to_zero_controls():
@@ -140,8 +155,9 @@ def test_mission_items_run_in_mission_mode_at_their_ticks():
     assert rows[49]["height_sp_m"] != 2.0 and rows[50]["height_sp_m"] == 2.0
     assert rows[79]["adaptive"] == 0 and rows[80]["adaptive"] == 1
     assert core.params.get("ADAPTIVE") == 1
-    assert rows[99]["ref_roll_deg"] == 0.0 and rows[100]["ref_roll_deg"] == pytest.approx(20.0)
-    assert rows[120]["ref_roll_deg"] == 0.0
+    assert _ref_euler_deg(rows[99])[0] == 0.0
+    assert _ref_euler_deg(rows[100])[0] == pytest.approx(20.0)
+    assert _ref_euler_deg(rows[120])[0] == 0.0
     assert core.pop_reached() == [0, 1, 2]
     assert core.telemetry().mission_current == 3
 
@@ -170,7 +186,7 @@ def test_offboard_needs_a_set_point_and_flies_it():
     core.step(_hover_frame(1))
     row = dict(zip(VEHICLE_LOG_COLUMNS, core.log_row()))
     # THEN it is the reference, and the collective is half the rotors' maximum thrust
-    assert row["ref_roll_deg"] == pytest.approx(10.0)
+    assert _ref_euler_deg(row)[0] == pytest.approx(10.0)
     assert row["thrust_cmd_N"] == pytest.approx(0.5 * 4 * core.design.thrust_max_N, rel=1e-9)
 
 
