@@ -24,6 +24,16 @@ from controller.setup import ESTIMATORS, SetupError, VehicleSetup
 DEFAULT_HIL = "tcp:127.0.0.1:4560"
 
 
+DEFAULT_API = ("udpout:127.0.0.1:14540", "udpout:127.0.0.1:14550")
+
+
+def api_urls(given: list[str] | None) -> list[str]:
+    """The ground links to open: the defaults when none is given, none for ``--api none``."""
+    if given is None:
+        return list(DEFAULT_API)
+    return [u for u in given if u.lower() != "none"]
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = parser
     p.add_argument("--hil", default=DEFAULT_HIL, metavar="URL",
@@ -37,9 +47,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--arm", action="store_true", help="arm at start")
     p.add_argument("--mission", default=None, metavar="FILE",
                    help="mission file: design model, [controller] parameters, events")
-    p.add_argument("--api", action="append", default=[], metavar="URL",
-                   help="ground link for MAVSDK / QGC (repeatable), e.g. "
-                        "udpout:127.0.0.1:14540")
+    p.add_argument("--api", action="append", default=None, metavar="URL",
+                   help="ground link for MAVSDK / QGC (repeatable); default "
+                        + " and ".join(DEFAULT_API) + " (PX4's API and GCS ports); "
+                        "--api none: no ground link")
     p.add_argument("--log", default=None, metavar="vehicle.csv", help="write the tick log")
     p.add_argument("--rate-hz", type=int, default=None,
                    help="tick rate of the plant's HIL_SENSOR (default 1000)")
@@ -91,7 +102,8 @@ def main(args: argparse.Namespace) -> int:
         print(f"quadhil vehicle: {exc}", file=sys.stderr)
         return 2
     try:
-        vehicle = Vehicle(setup, args.hil, api_urls=args.api, arm=args.arm, log_path=args.log,
+        vehicle = Vehicle(setup, args.hil, api_urls=api_urls(args.api), arm=args.arm,
+                          log_path=args.log,
                           signing_key=args.signing_key, link_timeout_s=args.link_timeout_s)
     except (ValueError, OSError) as exc:
         print(f"quadhil vehicle: {exc}", file=sys.stderr)

@@ -30,6 +30,8 @@ ROOT = Path(__file__).resolve().parents[2]
 def vehicle_process(*args: str):
     """``quadhil vehicle ARGS`` as a child process; stderr is returned by ``proc.stderr``."""
     env = dict(os.environ, MAVLINK20="1", PYTHONUNBUFFERED="1")
+    if "--api" not in args:
+        args = (*args, "--api", "none")  # no ground link to the user's PX4 ports from tests
     proc = subprocess.Popen([sys.executable, "-m", "missions", "vehicle", *args], cwd=ROOT,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -211,3 +213,13 @@ def test_mission_file_feeds_the_vehicle_setup_and_flags_win():
                                                         "RollPulses"]
     assert setup.param_overrides["ADAPTIVE"] == 0 and setup.param_overrides["MRAC_KE"] == 40.0
     assert setup.estimator == "truth" and setup.geometry == "paper"
+
+
+def test_the_ground_links_default_to_px4s_api_and_gcs_ports():
+    from controller.cli import api_urls
+
+    # GIVEN no --api THEN MAVSDK's 14540 and QGroundControl's 14550, as PX4 SITL does
+    assert api_urls(None) == ["udpout:127.0.0.1:14540", "udpout:127.0.0.1:14550"]
+    # AND --api none opens none, explicit URLs replace the defaults
+    assert api_urls(["none"]) == []
+    assert api_urls(["udpout:127.0.0.1:15000"]) == ["udpout:127.0.0.1:15000"]
