@@ -98,6 +98,9 @@ class Allocator:
         # collective bounds per rotor in units of F: lo_i = f_min,i / m_F,i
         self._lo = tuple(fmin[i] / self._mf[i] for i in range(4))
         self._hi = tuple(fmax[i] / self._mf[i] for i in range(4))
+        # the smallest hi_j − lo_i (as step 1 computes it): while the spread of the roll/pitch
+        # parts a_i is below it, no pair needs scaling (see allocate)
+        self._span = min(h - lo for h in self._hi for lo in self._lo)
 
     @classmethod
     def from_design(cls, design: DesignParams, geometry: RotorGeometry) -> Allocator:
@@ -124,71 +127,93 @@ class Allocator:
 
     def allocate(self, tau_x: float, tau_y: float, tau_z: float, thrust: float
                  ) -> AllocationResult:
-        """Rotor thrusts for the wrench (τx, τy, τz) [N m], F_z [N], with priorities (22)."""
+        """Rotor thrusts for the wrench (τx, τy, τz) [N m], F_z [N], with priorities (22).
+
+        The four rotors are written out (this runs every tick). Step 1 looks for the
+        largest k <= 1 with k (a_j − a_i) <= hi_j − lo_i for every pair; when the spread
+        max a − min a is below the smallest hi_j − lo_i, every such quotient is at least 1
+        in floating point too, so the search is skipped with the same result (k = 1).
+        """
         mx, my, mz, mf = self._mx, self._my, self._mz, self._mf
         lo, hi = self._lo, self._hi
         sat = 0
         # 1. roll/pitch part, in units of F per rotor: a_i = u_i / m_F,i
-        u = (mx[0] * tau_x + my[0] * tau_y, mx[1] * tau_x + my[1] * tau_y,
-             mx[2] * tau_x + my[2] * tau_y, mx[3] * tau_x + my[3] * tau_y)
-        a = (u[0] / mf[0], u[1] / mf[1], u[2] / mf[2], u[3] / mf[3])
-        # feasible iff max_i(lo_i - k a_i) <= min_j(hi_j - k a_j): k (a_j - a_i) <= hi_j - lo_i
-        k = 1.0
-        for i in range(4):
-            ai = a[i]
-            loi = lo[i]
-            for j in range(4):
-                d = a[j] - ai
-                if d > 0.0:
-                    kk = (hi[j] - loi) / d
-                    if kk < k:
-                        k = kk
-        if k < 1.0:
-            sat |= SAT_ROLL_PITCH
-            if k < 0.0:
-                k = 0.0
-            u = (k * u[0], k * u[1], k * u[2], k * u[3])
-            a = (k * a[0], k * a[1], k * a[2], k * a[3])
-            tau_x *= k
-            tau_y *= k
+        u0 = mx[0] * tau_x + my[0] * tau_y
+        u1 = mx[1] * tau_x + my[1] * tau_y
+        u2 = mx[2] * tau_x + my[2] * tau_y
+        u3 = mx[3] * tau_x + my[3] * tau_y
+        a0, a1, a2, a3 = u0 / mf[0], u1 / mf[1], u2 / mf[2], u3 / mf[3]
+        if not max(a0, a1, a2, a3) - min(a0, a1, a2, a3) < self._span:  # (or NaN)
+            # feasible iff max_i(lo_i − k a_i) <= min_j(hi_j − k a_j):
+            # k (a_j − a_i) <= hi_j − lo_i for every pair with a_j > a_i
+            a = (a0, a1, a2, a3)
+            k = 1.0
+            for i in range(4):
+                ai = a[i]
+                loi = lo[i]
+                for j in range(4):
+                    d = a[j] - ai
+                    if d > 0.0:
+                        kk = (hi[j] - loi) / d
+                        if kk < k:
+                            k = kk
+            if k < 1.0:
+                sat |= SAT_ROLL_PITCH
+                if k < 0.0:
+                    k = 0.0
+                u0, u1, u2, u3 = k * u0, k * u1, k * u2, k * u3
+                a0, a1, a2, a3 = k * a0, k * a1, k * a2, k * a3
+                tau_x *= k
+                tau_y *= k
         # 2. collective thrust inside what roll/pitch leaves
-        f_lo = max(lo[0] - a[0], lo[1] - a[1], lo[2] - a[2], lo[3] - a[3])
-        f_hi = min(hi[0] - a[0], hi[1] - a[1], hi[2] - a[2], hi[3] - a[3])
+        f_lo = max(lo[0] - a0, lo[1] - a1, lo[2] - a2, lo[3] - a3)
+        f_hi = min(hi[0] - a0, hi[1] - a1, hi[2] - a2, hi[3] - a3)
         if thrust < f_lo:
             thrust = f_lo
             sat |= SAT_THRUST
         elif thrust > f_hi:
             thrust = f_hi
             sat |= SAT_THRUST
-        base = (mf[0] * thrust + u[0], mf[1] * thrust + u[1], mf[2] * thrust + u[2],
-                mf[3] * thrust + u[3])
-        # 3. yaw with what is left
-        ky = 1.0
+        b0 = mf[0] * thrust + u0
+        b1 = mf[1] * thrust + u1
+        b2 = mf[2] * thrust + u2
+        b3 = mf[3] * thrust + u3
+        # 3. yaw with what is left: the largest ky <= 1 keeping every rotor inside
+        fmin, fmax = self.fmin, self.fmax
         if tau_z != 0.0:
-            fmin, fmax = self.fmin, self.fmax
-            for i in range(4):
-                w = mz[i] * tau_z
-                if w > 0.0:
-                    kk = (fmax[i] - base[i]) / w
-                elif w < 0.0:
-                    kk = (fmin[i] - base[i]) / w
-                else:
-                    continue
-                if kk < ky:
-                    ky = kk
+            # per rotor the k that brings it onto its limit (1 when the yaw part is zero)
+            ky = 1.0
+            w = mz[0] * tau_z
+            kk = (fmax[0] - b0) / w if w > 0.0 else (fmin[0] - b0) / w if w < 0.0 else 1.0
+            if kk < ky:
+                ky = kk
+            w = mz[1] * tau_z
+            kk = (fmax[1] - b1) / w if w > 0.0 else (fmin[1] - b1) / w if w < 0.0 else 1.0
+            if kk < ky:
+                ky = kk
+            w = mz[2] * tau_z
+            kk = (fmax[2] - b2) / w if w > 0.0 else (fmin[2] - b2) / w if w < 0.0 else 1.0
+            if kk < ky:
+                ky = kk
+            w = mz[3] * tau_z
+            kk = (fmax[3] - b3) / w if w > 0.0 else (fmin[3] - b3) / w if w < 0.0 else 1.0
+            if kk < ky:
+                ky = kk
             if ky < 1.0:
                 sat |= SAT_YAW
                 if ky < 0.0:
                     ky = 0.0
                 tau_z *= ky
-        fmin, fmax = self.fmin, self.fmax
-        f = [base[i] + mz[i] * tau_z for i in range(4)]
-        for i in range(4):  # round-off only: the steps above keep every rotor inside
-            if f[i] < fmin[i]:
-                f[i] = fmin[i]
-            elif f[i] > fmax[i]:
-                f[i] = fmax[i]
-        return AllocationResult((f[0], f[1], f[2], f[3]), (tau_x, tau_y, tau_z), thrust, sat)
+        # round-off only: the steps above keep every rotor inside its limits
+        f0 = b0 + mz[0] * tau_z
+        f0 = fmin[0] if f0 < fmin[0] else fmax[0] if f0 > fmax[0] else f0
+        f1 = b1 + mz[1] * tau_z
+        f1 = fmin[1] if f1 < fmin[1] else fmax[1] if f1 > fmax[1] else f1
+        f2 = b2 + mz[2] * tau_z
+        f2 = fmin[2] if f2 < fmin[2] else fmax[2] if f2 > fmax[2] else f2
+        f3 = b3 + mz[3] * tau_z
+        f3 = fmin[3] if f3 < fmin[3] else fmax[3] if f3 > fmax[3] else f3
+        return AllocationResult((f0, f1, f2, f3), (tau_x, tau_y, tau_z), thrust, sat)
 
 
 class EscMap:
@@ -208,11 +233,12 @@ class EscMap:
     def command(self, omega_tar: Vec4) -> Vec4:
         """ESC inputs u in [0, 1] of target speeds [rad/s]."""
         c0, s = self._c0, self._inv_c1
-        out = []
-        for w in omega_tar:
-            u = (w - c0) * s
-            out.append(0.0 if u < 0.0 else 1.0 if u > 1.0 else u)
-        return (out[0], out[1], out[2], out[3])
+        w0, w1, w2, w3 = omega_tar
+        u0, u1, u2, u3 = (w0 - c0) * s, (w1 - c0) * s, (w2 - c0) * s, (w3 - c0) * s
+        return (0.0 if u0 < 0.0 else 1.0 if u0 > 1.0 else u0,
+                0.0 if u1 < 0.0 else 1.0 if u1 > 1.0 else u1,
+                0.0 if u2 < 0.0 else 1.0 if u2 > 1.0 else u2,
+                0.0 if u3 < 0.0 else 1.0 if u3 > 1.0 else u3)
 
 
 def _four(v: float | Vec4, name: str) -> Vec4:

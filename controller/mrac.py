@@ -34,7 +34,7 @@ import math
 from typing import NamedTuple
 
 from controller.params import DesignParams
-from controller.projection import proj_scalar
+from controller.projection import box_terms
 from controller.quat import Vec3
 
 
@@ -103,6 +103,10 @@ class Mrac:
         """New gains and bounds (the estimates are kept, clipped into the new bounds)."""
         self.g = gains
         tm = gains.theta_max
+        # the projection's box constants (controller.projection.box_terms) of each bound
+        self._box_theta = box_terms(-tm, tm, gains.eps)
+        self._box_ell = box_terms(gains.ell_min, gains.ell_max, gains.eps)
+        self._box_tau = box_terms(-gains.tau_d_max, gains.tau_d_max, gains.eps)
         # Θ_D itself must lie inside the cube for the e-modification to pull somewhere valid
         self.theta_d: Vec3 = tuple(min(max(t, -tm), tm) for t in self.design.theta_D)  # type: ignore[assignment]
         for name, lo, hi in (("theta_hat", -tm, tm), ("ell", gains.ell_min, gains.ell_max),
@@ -137,18 +141,21 @@ class Mrac:
 
     # -- per tick ------------------------------------------------------------------------
     def observe(self, omega: Vec3) -> None:
-        """e = ω^m − ω, then one step of the update laws (35), (43)."""
+        """e = ω^m − ω, then one step of the update laws (35), (43).
+
+        Each component: θ ← clip(θ + Δt Proj(θ, rate)), the projection
+        (``controller.projection.proj_box``) written out here, as this runs every tick.
+        """
         g = self.g
         dt = self.dt
         wx, wy, wz = omega
         om = self.omega_m
         ex, ey, ez = om[0] - wx, om[1] - wy, om[2] - wz
-        self.e = (ex, ey, ez)
+        e = (ex, ey, ez)
+        self.e = e
         en = math.sqrt(ex * ex + ey * ey + ez * ez)
         phi = (-wy * wz, -wx * wz, -wx * wy)
         self._phi = phi
-        e = (ex, ey, ez)
-        eps = g.eps
         # Θ̂ with the smelt-petal pull (43)
         th = self.theta_hat
         td = self.theta_d
@@ -159,10 +166,15 @@ class Mrac:
         kfn = g.k_f * f_val / gn
         nvec = (gx * kfn, gy * kfn, gz * kfn)
         gth, sth, tmax = g.gamma_theta, g.sigma_theta * en, g.theta_max
+        c, one_eps, r2, eps_r2 = self._box_theta
         for i in range(3):
             ti = th[i]
             rate = -gth * (phi[i] * e[i] + sth * (ti - td[i]) + nvec[i])
-            t = ti + dt * proj_scalar(ti, rate, -tmax, tmax, eps)
+            d = ti - c
+            f = (one_eps * d * d - r2) / eps_r2
+            if f > 0.0 and rate * d > 0.0:
+                rate = rate * (1.0 - f) if f < 1.0 else 0.0
+            t = ti + dt * rate
             th[i] = -tmax if t < -tmax else tmax if t > tmax else t
         # Λ̂ through ℓ, with the hedged control that produced this ω
         ts = self._tau_star_prev
@@ -170,19 +182,29 @@ class Mrac:
             ell = self.ell
             ld = self.lambda_d
             gl, sl, lmin, lmax = g.gamma_ell, g.sigma_ell * en, g.ell_min, g.ell_max
+            c, one_eps, r2, eps_r2 = self._box_ell
             for i in range(3):
                 li = ell[i]
                 rate = -gl * (ld[i] * ts[i] * e[i] + sl * (li - 1.0))
-                t = li + dt * proj_scalar(li, rate, lmin, lmax, eps)
+                d = li - c
+                f = (one_eps * d * d - r2) / eps_r2
+                if f > 0.0 and rate * d > 0.0:
+                    rate = rate * (1.0 - f) if f < 1.0 else 0.0
+                t = li + dt * rate
                 ell[i] = lmin if t < lmin else lmax if t > lmax else t
         # τ̂_d
         tdh = self.tau_d_hat
         gt, st, dmax = g.gamma_tau, g.sigma_tau * en, g.tau_d_max
         if dmax > 0.0:
+            c, one_eps, r2, eps_r2 = self._box_tau
             for i in range(3):
                 di = tdh[i]
                 rate = -gt * (e[i] + st * di)
-                t = di + dt * proj_scalar(di, rate, -dmax, dmax, eps)
+                d = di - c
+                f = (one_eps * d * d - r2) / eps_r2
+                if f > 0.0 and rate * d > 0.0:
+                    rate = rate * (1.0 - f) if f < 1.0 else 0.0
+                t = di + dt * rate
                 tdh[i] = -dmax if t < -dmax else dmax if t > dmax else t
 
     def control(self, tau_b: Vec3) -> Vec3:
@@ -203,6 +225,7 @@ class Mrac:
         phi = self._phi
         th, ell, ld, tdh = self.theta_hat, self.ell, self.lambda_d, self.tau_d_hat
         om = self.omega_m
-        for i in range(3):
-            om[i] += dt * (-ke * e[i] + th[i] * phi[i] + ell[i] * ld[i] * tau_star[i] + tdh[i])
+        om[0] += dt * (-ke * e[0] + th[0] * phi[0] + ell[0] * ld[0] * tau_star[0] + tdh[0])
+        om[1] += dt * (-ke * e[1] + th[1] * phi[1] + ell[1] * ld[1] * tau_star[1] + tdh[1])
+        om[2] += dt * (-ke * e[2] + th[2] * phi[2] + ell[2] * ld[2] * tau_star[2] + tdh[2])
         self._tau_star_prev = tau_star

@@ -18,17 +18,37 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import NamedTuple
+
+
+class BoxTerms(NamedTuple):
+    """The constants of the box form for [lo, hi] and ε: centre c, 1 + ε, r², ε r² (r the
+    half width), so that f(θ) = ((1 + ε)(θ − c)² − r²) / (ε r²)."""
+
+    c: float
+    one_eps: float
+    r2: float
+    eps_r2: float
+
+
+def box_terms(lo: float, hi: float, eps: float) -> BoxTerms:
+    """``BoxTerms`` of [lo, hi] with tolerance ε (computed once per gain change)."""
+    r = 0.5 * (hi - lo)
+    return BoxTerms(0.5 * (lo + hi), 1.0 + eps, r * r, eps * r * r)
+
+
+def proj_box(theta: float, y: float, b: BoxTerms) -> float:
+    """Projected rate of one parameter in the box of ``b`` (``box_terms``)."""
+    d = theta - b.c
+    f = (b.one_eps * d * d - b.r2) / b.eps_r2
+    if f > 0.0 and y * d > 0.0:
+        return y * (1.0 - f) if f < 1.0 else 0.0
+    return y
 
 
 def proj_scalar(theta: float, y: float, lo: float, hi: float, eps: float) -> float:
     """Projected rate of one parameter bounded to [lo, hi] (box form, one component)."""
-    c = 0.5 * (lo + hi)
-    r = 0.5 * (hi - lo)
-    d = theta - c
-    f = ((1.0 + eps) * d * d - r * r) / (eps * r * r)
-    if f > 0.0 and y * d > 0.0:
-        return y * (1.0 - f) if f < 1.0 else 0.0
-    return y
+    return proj_box(theta, y, box_terms(lo, hi, eps))
 
 
 def euler_box(theta: float, y: float, dt: float, lo: float, hi: float, eps: float) -> float:

@@ -68,6 +68,40 @@ def test_saturated_roll_pitch_keeps_its_direction():
     assert np.allclose(a.wrench(f)[:3], res.tau_N_m, atol=1e-12)
 
 
+def _roll_pitch_feasible(a: Allocator, tx: float, ty: float) -> bool:
+    """Some collective keeps every rotor inside its limits with this roll/pitch torque."""
+    rp = a.unsaturated(tx, ty, 0.0, 0.0)
+    mf = a.unsaturated(0.0, 0.0, 0.0, 1.0)
+    lo = max((a.fmin[i] - rp[i]) / mf[i] for i in range(4))
+    hi = min((a.fmax[i] - rp[i]) / mf[i] for i in range(4))
+    return lo <= hi
+
+
+def test_roll_pitch_is_scaled_exactly_to_the_edge_of_feasibility():
+    # GIVEN roll/pitch torques in every direction around the authority edge (~0.97 N m),
+    # with per-rotor limits that differ
+    a = Allocator(rotor_geometry("paper", D.arm_length_m), CM, (0.05, 0.1, 0.0, 0.2),
+                  (3.9, 3.5, 4.0, 2.0))
+    rng = np.random.default_rng(8)
+    saturated = kept = 0
+    for ang, mag in zip(rng.uniform(0, 2 * math.pi, 400), rng.uniform(0.2, 1.4, 400)):
+        tx, ty = mag * math.cos(ang), mag * math.sin(ang)
+        # WHEN allocated
+        res = a.allocate(tx, ty, 0.0, 6.0)
+        sx, sy, _ = res.tau_N_m
+        if res.saturation & SAT_ROLL_PITCH:
+            # THEN a scaled torque is the largest feasible one along its direction
+            saturated += 1
+            k = sx / tx
+            assert _roll_pitch_feasible(a, k * tx * (1 - 1e-9), k * ty * (1 - 1e-9))
+            assert not _roll_pitch_feasible(a, k * tx * (1 + 1e-6), k * ty * (1 + 1e-6))
+        else:
+            # AND an unscaled one is feasible and passed on unchanged
+            kept += 1
+            assert (sx, sy) == (tx, ty) and _roll_pitch_feasible(a, tx, ty)
+    assert saturated > 50 and kept > 50
+
+
 def test_yaw_is_given_up_first():
     # GIVEN a roll torque the rotors can just deliver, and a large yaw torque on top
     a = _alloc()

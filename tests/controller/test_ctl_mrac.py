@@ -169,6 +169,39 @@ def test_theta_hat_stays_in_the_cube():
         assert all(abs(t) <= 0.98 for t in m.theta_hat)
 
 
+def test_each_update_is_an_euler_step_of_the_projected_rate():
+    # GIVEN an error e and regressor Φ (no σ-modification, no pull: the rates do not depend
+    # on the estimates) and every estimate inside the projection's annulus on the side its
+    # rate pushes toward: the case where Proj changes the rate
+    g = MracGains(gamma_theta=40.0, gamma_ell=20.0, gamma_tau=500.0, k_f=0.0, eps=0.2,
+                  sigma_theta=0.0, sigma_ell=0.0, sigma_tau=0.0)
+    m = Mrac(D, g, DT)
+    m._tau_star_prev = (0.02, 0.03, -0.01)
+    m.omega_m[:] = [1.1, 2.3, -0.9]
+    w = (2.0, -1.5, 0.5)
+    e = [m.omega_m[i] - w[i] for i in range(3)]
+    phi = (-w[1] * w[2], -w[0] * w[2], -w[0] * w[1])
+    r_th = [-g.gamma_theta * (phi[i] * e[i] + 0.0 + 0.0) for i in range(3)]
+    r_ell = [-g.gamma_ell * (D.lambda_D[i] * m._tau_star_prev[i] * e[i] + 0.0)
+             for i in range(3)]
+    r_tau = [-g.gamma_tau * (e[i] + 0.0) for i in range(3)]
+    m.theta_hat[:] = [math.copysign(0.95, r) for r in r_th]
+    m.ell[:] = [2.9 if r > 0 else 0.27 for r in r_ell]
+    m.tau_d_hat[:] = [math.copysign(58.5, r) for r in r_tau]
+    start = (list(m.theta_hat), list(m.ell), list(m.tau_d_hat))
+    # WHEN one update runs
+    m.observe(w)
+    # THEN each estimate is clip(x + Δt Proj(x, rate)) with the scalar projection of
+    # controller.projection, bit for bit, and the projection did change every rate
+    bounds = ((-g.theta_max, g.theta_max), (g.ell_min, g.ell_max), (-g.tau_d_max, g.tau_d_max))
+    got = (m.theta_hat, m.ell, m.tau_d_hat)
+    for x0, rates, (lo, hi), x1 in zip(start, (r_th, r_ell, r_tau), bounds, got):
+        for i in range(3):
+            p = proj_scalar(x0[i], rates[i], lo, hi, g.eps)
+            assert abs(p) < abs(rates[i])
+            assert x1[i] == min(max(x0[i] + DT * p, lo), hi)
+
+
 def test_adaptive_law_equals_baseline_at_design_values():
     # GIVEN estimates at their design values
     m = _mrac()
