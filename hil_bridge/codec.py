@@ -282,22 +282,29 @@ def unpack_gps(p: bytes) -> GpsFrame:
     )
 
 
+_MG_TO_M_S2 = STANDARD_GRAVITY_M_S2 * 1e-3
+
+
+def _truth_record(t: tuple) -> GroundTruthFrame:
+    """GroundTruthFrame of the unpacked HIL_STATE_QUATERNION fields (wire order)."""
+    g = _MG_TO_M_S2
+    return GroundTruthFrame(
+        t[0],  # t_us
+        (t[1], t[2], t[3], t[4]),  # q_NB
+        (t[5], t[6], t[7]),  # omega_B_rad_s
+        t[8] * 1e-7,  # lat_deg
+        t[9] * 1e-7,  # lon_deg
+        t[10] * 1e-3,  # alt_m
+        (t[11] * 0.01, t[12] * 0.01, t[13] * 0.01),  # vel_N_m_s
+        (t[16] * g, t[17] * g, t[18] * g),  # accel_B_m_s2
+        t[14] * 0.01,  # ind_airspeed_m_s
+        t[15] * 0.01,  # true_airspeed_m_s
+    )
+
+
 def unpack_truth(p: bytes) -> GroundTruthFrame:
     """GroundTruthFrame of a full-length HIL_STATE_QUATERNION payload."""
-    t = _TRUTH.unpack_from(p)
-    g = STANDARD_GRAVITY_M_S2 * 1e-3
-    return GroundTruthFrame(
-        t_us=t[0],
-        q_NB=(t[1], t[2], t[3], t[4]),
-        omega_B_rad_s=(t[5], t[6], t[7]),
-        lat_deg=t[8] * 1e-7,
-        lon_deg=t[9] * 1e-7,
-        alt_m=t[10] * 1e-3,
-        vel_N_m_s=(t[11] * 0.01, t[12] * 0.01, t[13] * 0.01),
-        ind_airspeed_m_s=t[14] * 0.01,
-        true_airspeed_m_s=t[15] * 0.01,
-        accel_B_m_s2=(t[16] * g, t[17] * g, t[18] * g),
-    )
+    return _truth_record(_TRUTH.unpack_from(p))
 
 
 # --------------------------------------------------------------------------- validity
@@ -406,8 +413,15 @@ def _fast_actuator(frame: bytes) -> Any:
 
 
 def _fast_truth(frame: bytes) -> Any:
-    r = unpack_truth(_payload(frame, _TRUTH_LEN))
-    return INVALID if invalid_reason(r) is not None else r
+    n = frame[1]
+    if n >= _TRUTH_LEN:
+        t = _TRUTH.unpack_from(frame, HEADER_LEN)
+    else:
+        t = _TRUTH.unpack(frame[HEADER_LEN : HEADER_LEN + n] + _ZEROS[: _TRUTH_LEN - n])
+    s = t[1] + t[2] + t[3] + t[4] + t[5] + t[6] + t[7]  # attitude and rate (invalid_reason)
+    if s - s != 0.0:
+        return INVALID
+    return _truth_record(t)
 
 
 def _fast_gps(frame: bytes) -> Any:

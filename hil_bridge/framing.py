@@ -70,8 +70,40 @@ class FrameParser:
                         data[ln + 10] | data[ln + 11] << 8
                     ):
                         return [data if type(data) is bytes else bytes(data)]
+                elif total < n:
+                    return self._feed_frames(data, end_of_message)
         buf += data
         return self._scan(end_of_message)
+
+    def _feed_frames(self, data: bytes, end_of_message: bool) -> list[bytes]:
+        """Nothing buffered and several frames in ``data`` (one tick's datagram): the whole
+        valid frames it starts with, back to back, are exactly what the scan would return
+        first; only what follows them (garbage, a partial frame) goes to the scan."""
+        if type(data) is not bytes:
+            data = bytes(data)
+        n = len(data)
+        out: list[bytes] = []
+        i = 0
+        while n - i >= 12 and data[i] == MAGIC_V2:
+            flags = data[i + 2]
+            if flags & ~IFLAG_SIGNED:
+                break
+            ln = data[i + 1]
+            end = i + ln + 12 + (SIGNATURE_LEN if flags & IFLAG_SIGNED else 0)
+            if end > n:
+                break
+            extra = _extras.get(data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16)
+            if extra is None or _crc(data[i + 1 : i + ln + 10] + extra) != (
+                data[i + ln + 10] | data[i + ln + 11] << 8
+            ):
+                break
+            out.append(data[i:end])
+            i = end
+        if i == n:
+            return out
+        self._buf += data[i:]
+        rest = self._scan(end_of_message)
+        return out + rest if out else rest
 
     def _scan(self, end_of_message: bool) -> list[bytes]:
         buf = self._buf

@@ -95,3 +95,24 @@ def test_fuzzed_datagrams_deliver_every_valid_frame_and_count_every_bad_byte():
     assert snap.invalid_values == traffic.count("nan")
     assert snap.bytes_skipped == traffic.bad_bytes()
     assert link._parser.pending == 0  # a datagram never leaves a partial frame behind
+
+
+def test_datagrams_of_several_frames_deliver_every_valid_frame_and_count_every_bad_byte():
+    # GIVEN 20,000 bad items among valid frames, grouped 1 to 4 consecutive items a datagram
+    # (one tick's frames back to back, sometimes followed or preceded by damage)
+    traffic = make_traffic(20_000, seed=5)
+    rng = random.Random(3)
+    chunks, o = [], 0
+    items = traffic.items
+    while o < len(items):
+        n = rng.randint(1, 4)
+        chunks.append(b"".join(i.data for i in items[o : o + n]))
+        o += n
+    # WHEN they go through a link
+    got, link = _run(ChunkedStream(chunks, datagram=True))
+    snap = link.counters.snapshot()
+    # THEN every valid frame comes out once and in order, every bad byte is counted
+    assert got == traffic.expected_records()
+    assert snap.invalid_values == traffic.count("nan")
+    assert snap.bytes_skipped == traffic.bad_bytes()
+    assert link._parser.pending == 0
