@@ -139,8 +139,36 @@ def rotate(q: Quat, v: Vec3) -> Vec3:
 
 
 def rotate_inv(q: Quat, v: Vec3) -> Vec3:
-    """R(q)ᵀ v (NED -> body for q = q_NB)."""
-    return rotate((q[0], -q[1], -q[2], -q[3]), v)
+    """R(q)ᵀ v (NED -> body for q = q_NB): ``rotate`` with the conjugate, written out."""
+    w, x, y, z = q[0], -q[1], -q[2], -q[3]
+    vx, vy, vz = v
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return (
+        vx + w * tx + (y * tz - z * ty),
+        vy + w * ty + (z * tx - x * tz),
+        vz + w * tz + (x * ty - y * tx),
+    )
+
+
+def enu_rotated(q: Quat, a: Vec3, b: Vec3) -> tuple[Vec3, Vec3]:
+    """R(q) a and R(q) b (body -> NED for q = q_NB), both in PyBullet's world ENU:
+    ``enu_from_ned(rotate(q, ·))`` of two vectors in one call (a wrench, every step)."""
+    w, x, y, z = q
+    vx, vy, vz = a
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    a_W = (vy + w * ty + (z * tx - x * tz), vx + w * tx + (y * tz - z * ty),
+           -(vz + w * tz + (x * ty - y * tx)))
+    vx, vy, vz = b
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    b_W = (vy + w * ty + (z * tx - x * tz), vx + w * tx + (y * tz - z * ty),
+           -(vz + w * tz + (x * ty - y * tx)))
+    return a_W, b_W
 
 
 def quat_from_euler_zyx(roll_rad: float, pitch_rad: float, yaw_rad: float) -> Quat:
@@ -200,8 +228,9 @@ def body_state_from_pybullet(
     pos_W: Vec3, orn_WP_xyzw: Quat, lin_W: Vec3, ang_W: Vec3, offset: InertialOffset
 ) -> BodyState:
     """PyBullet base state (inertial frame P, ENU) -> state of the body origin (NED/FRD)."""
-    if offset.is_identity:
-        q_NB = q_NB_from_pybullet(orn_WP_xyzw)
+    if offset is NO_OFFSET or offset.is_identity:
+        x, y, z, w = orn_WP_xyzw  # q_NB_from_pybullet, written out (every step)
+        q_NB = (_S * (w + z), _S * (x + y), _S * (x - y), _S * (w - z))
         p_N = (pos_W[1], pos_W[0], -pos_W[2])
         v_N = (lin_W[1], lin_W[0], -lin_W[2])
         w_N = (ang_W[1], ang_W[0], -ang_W[2])

@@ -88,11 +88,13 @@ class Imu:
             ba[0] += s * n[k]
             ba[1] += s * n[k + 1]
             ba[2] += s * n[k + 2]
+        # saturation at the ranges (written out: every tick)
         return (
-            (_clip(ax, ar), _clip(ay, ar), _clip(az, ar)),
-            (_clip(gx, gr), _clip(gy, gr), _clip(gz, gr)),
+            (ar if ax > ar else (-ar if ax < -ar else ax),
+             ar if ay > ar else (-ar if ay < -ar else ay),
+             ar if az > ar else (-ar if az < -ar else az)),
+            (gr if gx > gr else (-gr if gx < -gr else gx),
+             gr if gy > gr else (-gr if gy < -gr else gy),
+             gr if gz > gr else (-gr if gz < -gr else gz)),
         )
 
-
-def _clip(v: float, limit: float) -> float:
-    return limit if v > limit else (-limit if v < -limit else v)

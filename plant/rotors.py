@@ -70,6 +70,30 @@ class Rotors:
             cmd[0] = cmd[1] = cmd[2] = cmd[3] = 0.0
             t[0] = t[1] = t[2] = t[3] = 0.0
             return
+        u0, u1, u2, u3 = u[0], u[1], u[2], u[3]
+        s = u0 + u1 + u2 + u3
+        if s - s != 0.0:  # a NaN or infinite command (or a sum that overflowed)
+            self._command_checked(u)
+            return
+        u0 = 0.0 if u0 < 0.0 else 1.0 if u0 > 1.0 else u0
+        u1 = 0.0 if u1 < 0.0 else 1.0 if u1 > 1.0 else u1
+        u2 = 0.0 if u2 < 0.0 else 1.0 if u2 > 1.0 else u2
+        u3 = 0.0 if u3 < 0.0 else 1.0 if u3 > 1.0 else u3
+        cmd[0], cmd[1], cmd[2], cmd[3] = u0, u1, u2, u3
+        cu1, cu0, lo, hi = self._cu1, self._cu0, self._wmin, self._wmax
+        w = cu1 * u0 + cu0
+        t[0] = lo if w < lo else (hi if w > hi else w)
+        w = cu1 * u1 + cu0
+        t[1] = lo if w < lo else (hi if w > hi else w)
+        w = cu1 * u2 + cu0
+        t[2] = lo if w < lo else (hi if w > hi else w)
+        w = cu1 * u3 + cu0
+        t[3] = lo if w < lo else (hi if w > hi else w)
+
+    def _command_checked(self, u: tuple[float, ...]) -> None:
+        """``command`` motor by motor, for a frame with a non-finite command."""
+        t = self.targets_rad_s
+        cmd = self.commands
         cu1, cu0, lo, hi = self._cu1, self._cu0, self._wmin, self._wmax
         for i in range(4):
             ui = u[i]
@@ -107,9 +131,14 @@ class Rotors:
         w = self.speeds_rad_s
         t = self.targets_rad_s
         a_up, a_down = self._a_up, self._a_down
-        for i in range(4):
-            d = t[i] - w[i]
-            w[i] += (a_up if d > 0.0 else a_down) * d
+        d = t[0] - w[0]
+        w[0] += (a_up if d > 0.0 else a_down) * d
+        d = t[1] - w[1]
+        w[1] += (a_up if d > 0.0 else a_down) * d
+        d = t[2] - w[2]
+        w[2] += (a_up if d > 0.0 else a_down) * d
+        d = t[3] - w[3]
+        w[3] += (a_up if d > 0.0 else a_down) * d
 
     def thrusts_N(self) -> tuple[float, float, float, float]:
         """f_i = η_i c_f ω_i² [N]."""
@@ -126,7 +155,13 @@ class Rotors:
     def wrench_B(self, com_x_m: float = 0.0, com_y_m: float = 0.0) -> tuple[float, ...]:
         """(F, τ_x, τ_y, τ_z): total thrust F [N] (acting along −b_z) and the torque about the
         centre of mass at (com_x, com_y) in FRD [N m]."""
-        f0, f1, f2, f3 = self.thrusts_N()
+        cf = self._cf  # the thrusts of thrusts_N, written out (every physics step)
+        w = self.speeds_rad_s
+        e = self.efficiency
+        f0 = e[0] * cf * w[0] * w[0]
+        f1 = e[1] * cf * w[1] * w[1]
+        f2 = e[2] * cf * w[2] * w[2]
+        f3 = e[3] * cf * w[3] * w[3]
         x, y, s = self._x, self._y, self._s
         total = f0 + f1 + f2 + f3
         tx = -(y[0] * f0 + y[1] * f1 + y[2] * f2 + y[3] * f3) + com_y_m * total

@@ -42,6 +42,7 @@ from plant.frames import BodyState, Vec3
 from plant.payload import MassProperties, principal_axes
 
 MAX_BASE_VELOCITY = 1.0e4  # m/s and rad/s: no clamp in practice
+_WORLD_FRAME = pb.WORLD_FRAME
 
 
 class WorldError(RuntimeError):
@@ -146,7 +147,8 @@ class World:
         )
         pb.resetBasePositionAndOrientation(self.body, pos, orn, physicsClientId=c)
         pb.resetBaseVelocity(self.body, lin, ang, physicsClientId=c)
-        self._offset = offset
+        # the shared NO_OFFSET when there is none (frames takes the short path on it)
+        self._offset = frames.NO_OFFSET if offset.is_identity else offset
         self.mass = mass
         j = mass.inertia_B_kg_m2
         self._j = (*j[0], *j[1], *j[2])
@@ -188,20 +190,14 @@ class World:
     def apply_wrench(self, force_B_N: Vec3, torque_B_N_m: Vec3, state: BodyState) -> None:
         """Apply a body-frame force at the centre of mass and a torque about it for the next
         step, with the gyroscopic correction (module docstring) computed from ``state``."""
-        q = state.q_NB
         tx, ty, tz = torque_B_N_m
         if self.gyroscopic_correction:
             tx, ty, tz = self._corrected(tx, ty, tz, state.omega_B_rad_s)
-        enu = frames.enu_from_ned
+        force_W, torque_W = frames.enu_rotated(state.q_NB, force_B_N, (tx, ty, tz))
         c = self.client
-        pb.applyExternalForce(
-            self.body, -1, enu(frames.rotate(q, force_B_N)), self._pos_W, pb.WORLD_FRAME,
-            physicsClientId=c,
-        )
-        pb.applyExternalTorque(
-            self.body, -1, enu(frames.rotate(q, (tx, ty, tz))), pb.WORLD_FRAME,
-            physicsClientId=c,
-        )
+        pb.applyExternalForce(self.body, -1, force_W, self._pos_W, _WORLD_FRAME,
+                              physicsClientId=c)
+        pb.applyExternalTorque(self.body, -1, torque_W, _WORLD_FRAME, physicsClientId=c)
 
     def _corrected(self, tx: float, ty: float, tz: float, omega_B: Vec3) -> Vec3:
         """τ + ω×Jω − ω_m×Jω_m, ω_m = ω + ½Δt J⁻¹(τ − ω×Jω) (body frame, about the CoM)."""

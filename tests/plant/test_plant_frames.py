@@ -62,6 +62,31 @@ def test_conversion_agrees_with_pybullet_rotation_of_vectors():
         assert np.allclose(ours, theirs, atol=1e-12)
 
 
+def test_wrench_rotation_to_enu_equals_rotate_then_enu():
+    # GIVEN random attitudes and two body vectors (a force and a torque)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        q = _random_quat(rng)
+        a, b = (tuple(float(x) for x in rng.standard_normal(3)) for _ in range(2))
+        # WHEN both are taken to PyBullet's world in one call
+        a_W, b_W = frames.enu_rotated(q, a, b)
+        # THEN each is exactly enu_from_ned(rotate(q, v)), which PyBullet's matrix confirms
+        assert a_W == frames.enu_from_ned(frames.rotate(q, a))
+        assert b_W == frames.enu_from_ned(frames.rotate(q, b))
+        r_WL = np.array(pb.getMatrixFromQuaternion(frames.pybullet_from_q_NB(q))).reshape(3, 3)
+        assert np.allclose(a_W, r_WL @ np.array(frames.flu_from_frd(a)), atol=1e-12)
+
+
+def test_inverse_rotation_undoes_the_rotation():
+    # GIVEN random attitudes and vectors  WHEN rotated and rotated back  THEN unchanged
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        q = _random_quat(rng)
+        v = tuple(float(x) for x in rng.standard_normal(3))
+        assert np.allclose(frames.rotate_inv(q, frames.rotate(q, v)), v, atol=1e-14)
+        assert frames.rotate_inv(q, v) == frames.rotate(frames.quat_conj(q), v)
+
+
 def test_dcm_and_rotate_match_paper_eq_1():
     # GIVEN q WHEN R(q) = I + 2 q0 [ε]x + 2 [ε]x² (1) THEN dcm and rotate agree with it
     q = (0.8, 0.2, -0.4, 0.4)
