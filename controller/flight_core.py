@@ -63,6 +63,7 @@ MODE_FLAG_SAFETY_ARMED = 128
 ACTUATOR_FLAG_LOCKSTEP = 1
 N_CONTROLS = 16
 _ZEROS16 = (0.0,) * N_CONTROLS
+_ZEROS12 = (0.0,) * (N_CONTROLS - 4)  # the unused channels after the four motors
 
 AIRBORNE_HEIGHT_M = 0.25  # above this at arming the design rotor model starts at hover trim
 TRUTH_STALE_US = 20_000  # older ground truth: the complementary filter stands in
@@ -158,6 +159,7 @@ class FlightCore:
         self.esc = EscMap(d)
         self.motors = MotorModel(d, self.alloc, self.dt)
         self._augment = augment and setup.law == "paper"
+        self._truth_estimator = setup.estimator == "truth"
         self.estimator = ComplementaryFilter(self._estimator_gains(), d.gravity_m_s2, self.dt)
         self.sequencer = Sequencer()
         self.sequencer.load(setup.events)
@@ -322,6 +324,11 @@ class FlightCore:
     def pop_reached(self) -> list[int]:
         return self.sequencer.pop_reached()
 
+    def _omega_cmd_B(self) -> quat.Vec3:
+        """The command rate ω_c of the last tick in body components (telemetry)."""
+        cmd_q, cmd_w, q = self._cmd_last
+        return quat.rotate_inv(quat.mul(quat.conj(cmd_q), q), cmd_w)
+
     def telemetry(self) -> VehicleTelemetry:
         s = self.last_sensor
         est = self.estimator
@@ -338,7 +345,7 @@ class FlightCore:
             q_NB=self._q_est if have else None,
             omega_B_rad_s=self._w_est if have else None,
             q_NB_cmd=self.generator.q_c if self._flying else None,
-            omega_B_cmd_rad_s=self._w_cmd_B if self._flying else None,
+            omega_B_cmd_rad_s=self._omega_cmd_B() if self._flying else None,
             thrust_cmd=f_cmd / self._f_total_max,
             accel_B_m_s2=s.accel_B_m_s2 if s is not None else None,
             gyro_B_rad_s=s.gyro_B_rad_s if s is not None else None,
@@ -363,7 +370,7 @@ class FlightCore:
     _h_est: float | None = None
     _vz_est = 0.0
     _est_ok = False
-    _w_cmd_B: quat.Vec3 = (0.0, 0.0, 0.0)
+    _cmd_last: tuple = (quat.IDENTITY, (0.0, 0.0, 0.0), quat.IDENTITY)  # q_c, ω_c, q
     _i_thrust = VEHICLE_LOG_COLUMNS.index("thrust_cmd_N")
 
     def step(self, sensor, truth=None):
@@ -399,7 +406,7 @@ class FlightCore:
         else:
             self.estimator.update(sensor)
         est = self.estimator
-        if self.setup.estimator == "truth":
+        if self._truth_estimator:
             if truth is not None:
                 self.last_truth = truth
             tr = self.last_truth
@@ -521,8 +528,9 @@ class FlightCore:
                 if self.sequencer.height_sp_m is None:
                     self.sequencer.height_sp_m = h
                 self.height.observe(-self.last_sensor.accel_B_m_s2[2], self._thrust_star)
+                tilt_cos = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])  # quat.tilt_cos
                 thrust = self.height.thrust(self.sequencer.height_sp_m, h, self._vz_est,
-                                            quat.tilt_cos(q), self._thrust_clip)
+                                            tilt_cos, self._thrust_clip)
         # allocation (13), (22), ESC map
         res = self.alloc.allocate(tau_c[0], tau_c[1], tau_c[2], thrust)
         if self._sat_feedback is not None:  # PX4's integrator anti-windup
@@ -547,10 +555,9 @@ class FlightCore:
             lam = mr.lambda_hat if mr is not None and adaptive else self.design.lambda_D
             self._hedge_B = (lam[0] * (tau_c[0] - ach[0]), lam[1] * (tau_c[1] - ach[1]),
                              lam[2] * (tau_c[2] - ach[2]))
-        # body-frame command rate, for telemetry
-        self._w_cmd_B = quat.rotate_inv(quat.mul(quat.conj(cmd_q), q), cmd_w)
+        self._cmd_last = (cmd_q, cmd_w, q)  # the body-frame command rate, when asked for
         self._log = self._row(t, mission_t, cmd_q, cmd_w, q_r, u, tau_b, tau_c, res, ach)
-        controls = (u[0], u[1], u[2], u[3]) + _ZEROS16[4:]
+        controls = u + _ZEROS12
         return self._frame(t, controls, MODE_FLAG_CUSTOM_MODE_ENABLED | MODE_FLAG_SAFETY_ARMED,
                            ACTUATOR_FLAG_LOCKSTEP)
 
