@@ -20,6 +20,7 @@ from dataclasses import replace
 
 from controller.params import GEOMETRIES
 from controller.setup import ESTIMATORS, SetupError, VehicleSetup
+from hil_bridge.sockets import LOCKSTEP_SPIN_S
 
 DEFAULT_HIL = "tcp:127.0.0.1:4560"
 
@@ -56,6 +57,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="tick rate of the plant's HIL_SENSOR (default 1000)")
     p.add_argument("--signing-key", default=None, metavar="KEY",
                    help="MAVLink 2 signing of the HIL link: 64 hex digits or a key file")
+    p.add_argument("--spin-us", type=float, default=LOCKSTEP_SPIN_S * 1e6,
+                   help="UDP/TCP: poll for each sensor frame this long before sleeping (saves "
+                        "the wake-up of a sleeping process in lockstep; adapts to a plant in "
+                        f"real time; 0: never; default {LOCKSTEP_SPIN_S * 1e6:g})")
     p.add_argument("--link-timeout-s", type=float, default=1.0,
                    help="disarm when no HIL_SENSOR came for this long (default 1)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
@@ -104,7 +109,8 @@ def main(args: argparse.Namespace) -> int:
     try:
         vehicle = Vehicle(setup, args.hil, api_urls=api_urls(args.api), arm=args.arm,
                           log_path=args.log,
-                          signing_key=args.signing_key, link_timeout_s=args.link_timeout_s)
+                          signing_key=args.signing_key, link_timeout_s=args.link_timeout_s,
+                          spin_s=args.spin_us * 1e-6)
     except (ValueError, OSError) as exc:
         print(f"quadhil vehicle: {exc}", file=sys.stderr)
         return 2

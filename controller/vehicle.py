@@ -52,7 +52,9 @@ class Vehicle:
     ``udpin:``, ``tcpin:`` or a serial device); api_urls : ground-link URLs (MAVSDK, QGC);
     arm : arm at once (it flies from its first sensor frame); log_path : tick log;
     signing_key : MAVLink 2 key of the HIL link; link_timeout_s : wall time without sensor
-    frames after which the link counts as lost; out : where status lines go.
+    frames after which the link counts as lost; out : where status lines go; spin_s : over
+    UDP/TCP, poll for the next sensor frame this long before sleeping (``hil_bridge.sockets``:
+    adaptive, so a plant in real time costs no spinning; 0: never).
     """
 
     def __init__(
@@ -66,9 +68,12 @@ class Vehicle:
         signing_key: bytes | str | None = None,
         link_timeout_s: float = 1.0,
         out: TextIO | None = None,
+        spin_s: float = 0.0,
     ) -> None:
         if not link_timeout_s > 0.0:
             raise ValueError(f"link_timeout_s = {link_timeout_s!r} must be > 0")
+        if not spin_s >= 0.0:
+            raise ValueError(f"spin_s = {spin_s!r} must be >= 0")
         self.out = out if out is not None else sys.stderr
         self.setup = setup
         self.core = FlightCore(setup, frame_type=ActuatorFrame)
@@ -81,6 +86,9 @@ class Vehicle:
             self.link = MavLink(open_transport(hil_url), system_id=1, component_id=1,
                                 signing=signing_key)
             self.end = ControllerEnd(self.link)
+            set_spin = getattr(self.link.transport, "set_spin", None)
+            if set_spin is not None and spin_s:
+                set_spin(spin_s)
             if api_urls:
                 from controller.ground_link import GroundLink
 

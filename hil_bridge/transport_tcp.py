@@ -68,6 +68,7 @@ class TcpServerTransport(TransportBase):
         self.local_address = self._listener.getsockname()
         self._conn: socket.socket | None = None
         self._reader: TimedReader | None = None
+        self._spin_s = 0.0
         self._send_timeout_s = send_timeout_s
         self._intruder_check_ns = int(intruder_check_s * 1e9)
         self._next_check_ns = 0
@@ -86,7 +87,7 @@ class TcpServerTransport(TransportBase):
             if self._conn is None:
                 _tune(conn, self._send_timeout_s)
                 self._conn = conn
-                self._reader = TimedReader(conn)
+                self._reader = TimedReader(conn, self._spin_s)
                 self._peer_up(addr)
             else:
                 self.foreign_peer += 1
@@ -111,6 +112,15 @@ class TcpServerTransport(TransportBase):
             select.select((self._listener,), (), (), left)
             self._accept_pending()
         return True
+
+    def set_spin(self, spin_s: float) -> None:
+        """Poll for up to ``spin_s`` before sleeping in a wait (``hil_bridge.sockets``);
+        kept for every connection."""
+        if not spin_s >= 0.0:
+            raise ValueError(f"spin_s must be >= 0, got {spin_s!r}")
+        self._spin_s = spin_s
+        if self._reader is not None:
+            self._reader.set_spin(spin_s)
 
     # -- I/O
 
@@ -192,6 +202,7 @@ class TcpClientTransport(TransportBase):
         self._connect_timeout_s = connect_timeout_s
         self._conn: socket.socket | None = None
         self._reader: TimedReader | None = None
+        self._spin_s = 0.0
         self._next_dial_ns = 0
         self._ever_connected = False
         self.dial_attempts = 0
@@ -214,7 +225,7 @@ class TcpClientTransport(TransportBase):
             return False
         _tune(sock, self._send_timeout_s)
         self._conn = sock
-        self._reader = TimedReader(sock)
+        self._reader = TimedReader(sock, self._spin_s)
         self._ever_connected = True
         self._peer_up(sock.getpeername())
         return True
@@ -227,6 +238,15 @@ class TcpClientTransport(TransportBase):
             with contextlib.suppress(OSError):
                 conn.close()
         self._peer_down()
+
+    def set_spin(self, spin_s: float) -> None:
+        """Poll for up to ``spin_s`` before sleeping in a wait (``hil_bridge.sockets``);
+        kept for every connection."""
+        if not spin_s >= 0.0:
+            raise ValueError(f"spin_s must be >= 0, got {spin_s!r}")
+        self._spin_s = spin_s
+        if self._reader is not None:
+            self._reader.set_spin(spin_s)
 
     def send(self, data: bytes) -> bool:
         if self.closed:

@@ -9,6 +9,7 @@ over) frees it. Sends before a peer is known are counted in ``dropped``.
 The client ``connect``s its socket to the server, so the kernel only delivers the server's
 datagrams; an ICMP "port unreachable" (server not up yet) is not an error, just no data.
 Datagram sends never block (``MSG_DONTWAIT``): a full socket buffer drops and counts.
+``set_spin(s)``: each wait polls for up to ``s`` before sleeping (``hil_bridge.sockets``).
 """
 
 from __future__ import annotations
@@ -60,6 +61,10 @@ class UdpServerTransport(TransportBase):
         """The socket's descriptor, for ``select``/``poll`` over several links."""
         return self._sock.fileno()
 
+    def set_spin(self, spin_s: float) -> None:
+        """Poll for up to ``spin_s`` before sleeping in a wait (``hil_bridge.sockets``)."""
+        self._reader.set_spin(spin_s)
+
     def release_peer(self) -> None:
         """Forget the peer: the next address that sends becomes the peer."""
         self._peer_down()
@@ -79,14 +84,8 @@ class UdpServerTransport(TransportBase):
             return False
 
     def recv(self, timeout_s: float) -> bytes | None:
-        reader = self._reader
         try:
-            if timeout_s == reader._rcvtimeo:  # the lockstep wait: kernel timeout already set
-                got = self._sock.recvfrom(_BUFSIZE)
-            else:
-                got = reader.recvfrom(_BUFSIZE, timeout_s)
-        except BlockingIOError:
-            return None
+            got = self._reader.recvfrom(_BUFSIZE, timeout_s)
         except OSError:
             if self.closed:
                 raise TransportError(f"{self.url}: recv after close") from None
@@ -141,6 +140,10 @@ class UdpClientTransport(TransportBase):
         """The socket's descriptor, for ``select``/``poll`` over several links."""
         return self._sock.fileno()
 
+    def set_spin(self, spin_s: float) -> None:
+        """Poll for up to ``spin_s`` before sleeping in a wait (``hil_bridge.sockets``)."""
+        self._reader.set_spin(spin_s)
+
     def send(self, data: bytes) -> bool:
         try:
             self._sock.send(data, self._flags)
@@ -152,13 +155,8 @@ class UdpClientTransport(TransportBase):
             return False
 
     def recv(self, timeout_s: float) -> bytes | None:
-        reader = self._reader
         try:
-            if timeout_s == reader._rcvtimeo:  # the lockstep wait: kernel timeout already set
-                return self._sock.recv(_BUFSIZE)
-            return reader.recv(_BUFSIZE, timeout_s)
-        except BlockingIOError:
-            return None
+            return self._reader.recv(_BUFSIZE, timeout_s)
         except OSError:
             if self.closed:
                 raise TransportError(f"{self.url}: recv after close") from None

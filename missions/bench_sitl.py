@@ -67,7 +67,7 @@ def _fly_two_processes(mission_path: Path, folder: Path, realtime: bool, timeout
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     vehicle = subprocess.Popen(
         [*cli, "vehicle", "--hil", f"udpout:127.0.0.1:{port}", "--mission", str(mission_path),
-         "--arm", "--max-wall-s", str(timeout_s)],
+         "--arm", "--api", "none", "--max-wall-s", str(timeout_s)],
         stdout=subprocess.DEVNULL, stderr=open(folder / "vehicle.log", "w"), env=env)  # noqa: SIM115
     plant = None
     try:

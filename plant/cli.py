@@ -17,6 +17,7 @@ import argparse
 import math
 import sys
 
+from hil_bridge.sockets import LOCKSTEP_SPIN_S
 from plant.params import GEOMETRIES
 from plant.setup import STARTS
 
@@ -58,6 +59,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="strict: wait this long for a reply before stopping (default 2)")
     p.add_argument("--hold-timeout-s", type=float, default=0.01,
                    help="px4: wait this long before holding the last command (default 0.01)")
+    p.add_argument("--spin-us", type=float, default=LOCKSTEP_SPIN_S * 1e6,
+                   help="lockstep over UDP/TCP: poll for each reply this long before sleeping "
+                        "(saves the wake-up of a sleeping process; adapts to slow peers; "
+                        f"0: never; default {LOCKSTEP_SPIN_S * 1e6:g})")
     p.add_argument("--boot-timeout-s", type=float, default=120.0,
                    help="give up when no peer or no first reply within this time (default 120)")
     p.add_argument("--link-loss-s", type=float, default=0.5,
@@ -109,6 +114,9 @@ def main(args: argparse.Namespace) -> int:
     from plant.simulator_link import PlantLoop, PlantRunError, print_summary, write_summary_json
     from plant.world import WorldError
 
+    if not math.isfinite(args.spin_us) or args.spin_us < 0:
+        print(f"quadhil plant: --spin-us = {args.spin_us!r} must be >= 0", file=sys.stderr)
+        return 2
     for name in ("reply_timeout_s", "hold_timeout_s", "boot_timeout_s", "link_loss_s"):
         value = getattr(args, name)
         if not math.isfinite(value) or value <= 0:
@@ -164,7 +172,7 @@ def main(args: argparse.Namespace) -> int:
             sim, link, mode=mode, policy=policy, reply_timeout_s=args.reply_timeout_s,
             hold_timeout_s=args.hold_timeout_s, boot_timeout_s=args.boot_timeout_s,
             link_loss_s=args.link_loss_s, log_path=args.log,
-            progress=None if args.quiet else sys.stderr,
+            progress=None if args.quiet else sys.stderr, spin_s=args.spin_us * 1e-6,
         )
         if not args.quiet:
             print(

@@ -9,10 +9,12 @@ vehicle held still (``SimulatorEnd.boot``: strict re-sends tick 0, px4 lets held
 at ``rate_hz``); then exactly one tick per reply. ``strict`` stops with ``LockstepTimeout``
 naming the tick when a reply does not come within ``reply_timeout_s``; ``px4`` holds the
 last command after ``hold_timeout_s`` (Gazebo's 10 ms), so a slow or silent autopilot never
-deadlocks the plant. Real time (``hil_bridge.realtime.RealtimeSimulatorEnd``): ticks are
-paced on the wall clock, each tick is simulated with the latest actuator frame received
-before its frames went out (zero-order hold), late and missing replies are counted, and
-after ``link_loss_s`` of silence the rotors are stopped (a ``link lost`` line is printed).
+deadlocks the plant; over UDP/TCP the wait for each reply spins for up to ``spin_s`` before
+sleeping (``hil_bridge.sockets``). Real time (``hil_bridge.realtime.RealtimeSimulatorEnd``):
+ticks are paced on the wall clock, each tick is simulated with the latest actuator frame
+received before its frames went out (zero-order hold), late and missing replies are counted,
+and after ``link_loss_s`` of silence the rotors are stopped (a ``link lost`` line is
+printed).
 
 Single-threaded runs over the in-memory link interleave both ends by hand:
 ``loop.send()`` (this tick's frames), the vehicle answers, ``loop.receive(0)`` (apply it);
@@ -95,6 +97,8 @@ class PlantLoop:
     link_loss_s : real time: silence after which the rotors are stopped.
     log_path : write ``plant.csv`` here (None: no log).
     progress : stream for progress lines (None: quiet).
+    spin_s : lockstep, a socket transport: poll for the reply for up to this long before
+        sleeping (``hil_bridge.sockets``; 0: never spin).
     """
 
     def __init__(
@@ -110,11 +114,15 @@ class PlantLoop:
         link_loss_s: float = 0.5,
         log_path: str | os.PathLike | None = None,
         progress: TextIO | None = None,
+        spin_s: float = 0.0,
     ):
         if mode not in MODES:
             raise ValueError(f"mode = {mode!r}; allowed: {', '.join(MODES)}")
         if not link_loss_s > 0:
             raise ValueError(f"link_loss_s = {link_loss_s!r} must be > 0")
+        if not spin_s >= 0:
+            raise ValueError(f"spin_s = {spin_s!r} must be >= 0")
+        self.spin_s = spin_s
         self.sim = sim
         self.link = link
         self.mode = mode
@@ -204,6 +212,9 @@ class PlantLoop:
             self._t0_wall = time.perf_counter()  # wall time and real-time factor from here
             self._next_progress = self._t0_wall + 2.0
             if self.mode == "lockstep":
+                set_spin = getattr(self.link.transport, "set_spin", None)
+                if set_spin is not None and self.spin_s:
+                    set_spin(self.spin_s)  # adaptive: off by itself while replies are slow
                 ended = self._run_lockstep(max_ticks)
             else:
                 ended = self._run_realtime(max_ticks)

@@ -318,3 +318,83 @@ def test_closed_transport_refuses_use():
     t.close()
     with pytest.raises(TransportError, match="after close"):
         t.recv(0.0)
+
+
+def _udp_pair_with_spin(spin_s: float):
+    srv = open_transport("udpin:127.0.0.1:0")
+    cli = open_transport(f"udpout:127.0.0.1:{srv.local_address[1]}")
+    cli.set_spin(spin_s)
+    srv.set_spin(spin_s)
+    cli.send(b"hello")  # the server learns the client's address
+    assert srv.recv(1.0) == b"hello"
+    return srv, cli
+
+
+def test_a_spinning_wait_reads_a_datagram_that_is_already_there():
+    # GIVEN a client spinning up to 5 ms and a datagram already waiting in its socket
+    srv, cli = _udp_pair_with_spin(0.005)
+    try:
+        assert srv.send(b"tick 1")
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline:  # the loopback delivery is asynchronous
+            if cli._reader._poll.poll(0):
+                break
+        # WHEN it waits with a long timeout
+        got = cli.recv(1.0)
+        # THEN the datagram is read at once, found by the spin, not by a sleeping read
+        assert got == b"tick 1"
+        assert cli._reader.spins == 1 and cli._reader.spun_out == 0
+    finally:
+        srv.close()
+        cli.close()
+
+
+def test_a_wait_longer_than_the_spin_turns_it_off_until_a_short_one():
+    # GIVEN a server spinning up to 2 ms and a silent client
+    srv, cli = _udp_pair_with_spin(0.002)
+    reader = srv._reader
+    try:
+        # WHEN it waits 30 ms for nothing
+        t0 = time.perf_counter()
+        assert srv.recv(0.03) is None
+        waited = time.perf_counter() - t0
+        # THEN it spun its budget, slept the rest of the timeout, and stops spinning
+        assert 0.025 <= waited < 0.5
+        assert reader.spun_out == 1 and not reader._spinning
+        # WHEN the next datagram comes at once  THEN it is read sleeping, and the spin is on
+        # again (the peer answers within the budget)
+        spins = reader.spins
+        cli.send(b"answer")
+        assert srv.recv(1.0) == b"answer"
+        assert reader._spinning and reader.spins == spins
+    finally:
+        srv.close()
+        cli.close()
+
+
+def test_a_spin_budget_must_not_be_negative():
+    # GIVEN a transport  WHEN a negative spin is asked for  THEN a clear error
+    t = open_transport("udpin:127.0.0.1:0")
+    try:
+        with pytest.raises(ValueError, match="spin_s must be >= 0"):
+            t.set_spin(-1e-6)
+    finally:
+        t.close()
+
+
+def test_tcp_keeps_its_spin_for_every_connection():
+    # GIVEN a TCP server with a spin budget and a client that connects after it was set
+    srv = open_transport("tcpin:127.0.0.1:0")
+    srv.set_spin(0.001)
+    cli = open_transport(f"tcp:127.0.0.1:{srv.local_address[1]}")
+    try:
+        cli.send(b"x")
+        got = None
+        deadline = time.monotonic() + 2.0
+        while got is None and time.monotonic() < deadline:
+            got = srv.recv(0.1)
+        # THEN the connection's reader spins with the same budget
+        assert got == b"x" and srv._reader.spin_s == pytest.approx(0.001)
+    finally:
+        srv.close()
+        cli.close()
