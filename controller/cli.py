@@ -67,6 +67,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="set a parameter of the table (repeatable), e.g. ADAPTIVE=1")
     p.add_argument("--max-wall-s", type=float, default=None,
                    help="stop after this much wall time (batch runs)")
+    p.add_argument("--summary-json", default=None, metavar="FILE",
+                   help="at exit, write ticks, link losses, the HIL link counters and the "
+                        "process's peak resident memory as JSON")
 
 
 def build_setup(args: argparse.Namespace) -> VehicleSetup:
@@ -120,6 +123,35 @@ def main(args: argparse.Namespace) -> int:
         c = vehicle.core.counters
         vehicle.say(f"stopped: {c['ticks']} ticks, {vehicle.links_lost} link losses, "
                     f"{c['bad_sensor_frames']} bad sensor frames")
-        if vehicle.link is not None:
-            vehicle.say(vehicle.link.counters.snapshot().format(args.hil))
+        counters = vehicle.link.counters.snapshot() if vehicle.link is not None else None
+        if counters is not None:
+            vehicle.say(counters.format(args.hil))
+    if args.summary_json:  # after the close: the tick log has been written
+        _write_summary(args.summary_json, vehicle, counters)
     return rc
+
+
+def _write_summary(path: str, vehicle, counters) -> None:
+    """``--summary-json``: ticks, link losses, bad frames, HIL link counters and the peak
+    resident memory of this process (``hil_bridge.peak_rss``); NaN becomes null."""
+    import json
+    import math
+
+    from hil_bridge.peak_rss import peak_rss_mb
+
+    c = vehicle.core.counters
+    doc = {"ticks": c["ticks"], "links_lost": vehicle.links_lost,
+           "bad_sensor_frames": c["bad_sensor_frames"],
+           "counters": counters.as_dict() if counters is not None else None,
+           "peak_rss_mb": peak_rss_mb()}
+
+    def clean(value):
+        if isinstance(value, float):
+            return value if math.isfinite(value) else None
+        if isinstance(value, dict):
+            return {k: clean(v) for k, v in value.items()}
+        return value
+
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump(clean(doc), f, indent=2)
+        f.write("\n")

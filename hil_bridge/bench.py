@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import select
 import socket
 import statistics
 import subprocess
@@ -188,10 +189,23 @@ class _Pingpong:
             self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         set_recv_timeout(self.sock, 5.0)  # one system call per read, as the bridge's
 
-    def block_us(self, n: int) -> float:
+    def block_us(self, n: int, spin_s: float = 0.0) -> float:
+        """Mean round trip [µs] of ``n`` exchanges; ``spin_s``: UDP, poll for each reply that
+        long before sleeping in the read (``hil_bridge.sockets``' lockstep spin)."""
         sock, req, buf, view = self.sock, self.request, self.buf, memoryview(self.buf)
         t0 = time.perf_counter()
-        if self.kind == "udp":
+        if self.kind == "udp" and spin_s > 0:
+            poll = select.poll()
+            poll.register(sock.fileno(), select.POLLIN)
+            spin_ns = int(spin_s * 1e9)
+            clock = time.perf_counter_ns
+            for _ in range(n):
+                sock.send(req)
+                end = clock() + spin_ns
+                while not poll.poll(0) and clock() < end:
+                    pass
+                sock.recv_into(buf)
+        elif self.kind == "udp":
             for _ in range(n):
                 sock.send(req)
                 sock.recv_into(buf)
@@ -277,6 +291,23 @@ def two_process_figures(
         }
     finally:
         bridge.close()
+        pp.close()
+
+
+def pingpong_figures(kind: str, ticks: int, rounds: int, spin_s: float = 0.0) -> float:
+    """Median [µs] over ``rounds`` blocks of ``ticks`` bare ping-pong round trips over
+    ``kind`` against ``python -m hil_bridge.peer echo``, both placed by the OS scheduler;
+    ``spin_s`` > 0 (UDP): both ends poll for the next message that long before sleeping."""
+    pp = _Pingpong(kind)
+    client = "udpout" if kind == "udp" else "tcp"
+    args = ["echo", "--url", f"{client}:127.0.0.1:{pp.port}", "--idle-timeout-s", "10",
+            "--ticks", str(ticks * (rounds + 1)), "--spin-us", str(spin_s * 1e6)]
+    try:
+        with _peer(args):
+            pp.accept(timeout_s=15.0)
+            pp.block_us(ticks, spin_s)  # warm up
+            return statistics.median(pp.block_us(ticks, spin_s) for _ in range(rounds))
+    finally:
         pp.close()
 
 

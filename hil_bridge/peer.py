@@ -8,7 +8,9 @@
 the sensor times arrive exactly once, in order and evenly spaced, and at exit prints one
 JSON object (ticks answered, first and last ``time_usec``, gaps, the link counters).
 ``echo`` is the bare reference: a raw socket that answers each request of
-``--request-bytes`` with ``--reply-bytes`` bytes, no MAVLink at all.
+``--request-bytes`` with ``--reply-bytes`` bytes, no MAVLink at all; with ``--spin-us`` it
+polls for each request that long before sleeping in the read (as the lockstep processes do,
+``hil_bridge.sockets``).
 
 Both stop after ``--ticks`` answers, after ``--idle-timeout-s`` without traffic once it
 has started, or after ``--start-timeout-s`` without a first message (exit status 3).
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import select
 import socket
 import sys
 import time
@@ -108,8 +111,16 @@ def _echo(args: argparse.Namespace) -> int:
     buf = bytearray(65536)
     view = memoryview(buf)
     answered = 0
+    spin_ns = int(args.spin_us * 1e3)
+    poll = select.poll()
+    poll.register(sock.fileno(), select.POLLIN)
+    clock = time.perf_counter_ns
     try:
         while args.ticks <= 0 or answered < args.ticks:
+            if spin_ns and answered:
+                end = clock() + spin_ns
+                while not poll.poll(0) and clock() < end:
+                    pass
             if stream:
                 got = 0
                 while got < need:
@@ -151,6 +162,8 @@ def build_parser() -> argparse.ArgumentParser:
         else:
             s.add_argument("--request-bytes", type=int, default=74)
             s.add_argument("--reply-bytes", type=int, default=93)
+            s.add_argument("--spin-us", type=float, default=0.0,
+                           help="poll for each request this long before sleeping (0: never)")
     return p
 
 

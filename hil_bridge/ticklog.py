@@ -85,8 +85,7 @@ class TickLog:
         self.flush()
         self._file.close()
         self._closed = True
-        columns, data = _read_bin(self.bin_path)
-        write_csv(self.path, columns, data)
+        _csv_from_bin(self.bin_path, self.path)
         self.bin_path.unlink()
 
     def __enter__(self) -> TickLog:
@@ -101,26 +100,48 @@ def _fmt(v: float) -> str:
     return s[:-2] if s.endswith(".0") else s
 
 
+_BLOCK_ROWS = 5000  # rows formatted at a time: a long log never becomes all Python objects
+
+
+def _write_rows(f, data: np.ndarray) -> None:
+    for start in range(0, len(data), _BLOCK_ROWS):
+        rows = data[start : start + _BLOCK_ROWS].tolist()
+        f.write("\n".join([",".join(map(_fmt, row)) for row in rows]) + "\n")
+
+
 def write_csv(path: str | os.PathLike, columns: Sequence[str], data: np.ndarray) -> None:
     """Rows of ``data`` (N x len(columns)) as CSV, exact and deterministic."""
     with open(path, "w", encoding="ascii", newline="\n") as f:
         f.write(",".join(columns) + "\n")
-        lines = []
-        for row in data.tolist():
-            lines.append(",".join(map(_fmt, row)))
-            if len(lines) >= 5000:
-                f.write("\n".join(lines) + "\n")
-                lines.clear()
-        if lines:
-            f.write("\n".join(lines) + "\n")
+        _write_rows(f, data)
+
+
+def _bin_header(f, path: Path) -> list[str]:
+    header = json.loads(f.readline().decode("ascii"))
+    if header.get("format") != _MAGIC:
+        raise ValueError(f"{path}: not a quadhil tick log ({header.get('format')!r})")
+    return header["columns"]
+
+
+def _csv_from_bin(bin_path: Path, csv_path: Path) -> None:
+    """The CSV of a binary log, read and written block by block (memory bounded by the
+    block, whatever the flight's length); a partial last record is left out."""
+    with open(bin_path, "rb") as src, open(csv_path, "w", encoding="ascii", newline="\n") as f:
+        columns = _bin_header(src, bin_path)
+        f.write(",".join(columns) + "\n")
+        record = 8 * len(columns)
+        while True:
+            raw = src.read(record * _BLOCK_ROWS)
+            whole = len(raw) // record * record
+            if whole:
+                _write_rows(f, np.frombuffer(raw[:whole], dtype="<f8").reshape(-1, len(columns)))
+            if len(raw) < record * _BLOCK_ROWS:
+                break
 
 
 def _read_bin(path: Path) -> tuple[list[str], np.ndarray]:
     with open(path, "rb") as f:
-        header = json.loads(f.readline().decode("ascii"))
-        if header.get("format") != _MAGIC:
-            raise ValueError(f"{path}: not a quadhil tick log ({header.get('format')!r})")
-        columns = header["columns"]
+        columns = _bin_header(f, path)
         raw = f.read()
     n = len(columns)
     whole = len(raw) // (8 * n) * (8 * n)  # a killed writer may leave a partial record

@@ -6,14 +6,25 @@ flight in memory, real-time pacing, and the memory of each process.
   height hold, sequencer) flying roll pulses for ``flight_s``; µs per tick from the plant's own
   wall clock (boot excluded). ``sitl_udp_ratio`` divides it by ``pingpong_udp_unpinned_us``,
   a bare UDP ping-pong of the same frame sizes (74 bytes down, 93 up) between two processes,
-  measured in this run and, like the SITL pair, placed by the OS scheduler.
+  measured in this run and, like the SITL pair, placed by the OS scheduler; its ends sleep in
+  every read, so each round trip pays two wake-ups, which the SITL processes avoid by
+  spinning (``--spin-us``). ``pingpong_udp_spin_us`` is the same ping-pong with both ends
+  spinning as the SITL does (the transport's floor for it) and ``sitl_udp_spin_ratio`` the
+  SITL against that.
 * ``sitl_memory_rtf``: the same flight, plant and flight core in this process over the
   in-memory link (the same MAVLink bytes).
 * ``realtime_*``: the plant pacing itself on the wall clock at 1 kHz for ``realtime_s``
   against the vehicle process: share of ticks whose reply came before the next tick was due,
   round-trip latency p50 / p99 / max.
 * ``peak_rss_*_mb``: peak resident memory of the plant and vehicle processes of the SITL
-  flight (``getrusage`` of each finished child); ``peak_rss_mb`` is the larger.
+  flight, as each reports it in its ``--summary-json`` at exit (``VmHWM``, logs written;
+  ``hil_bridge.peak_rss``); ``peak_rss_mb`` is the larger. (``wait4``'s ``ru_maxrss`` of a
+  child is no measure here: Linux reports the parent's peak when that is larger, which made
+  both processes read this benchmark's own 96 MB.)
+
+Both processes write the logs a run writes (``plant.csv``, ``flight.tlog``, ``vehicle.csv``)
+and spin in lockstep as by default (``--spin-us``); the vehicle has no ground link
+(``--api none``: no ground station takes part; ``controller_ground_link_*`` time its service).
 """
 
 from __future__ import annotations
@@ -24,7 +35,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 from missions.runner import free_port
@@ -46,18 +56,14 @@ def _mission_text(flight_s: float, *, realtime: bool = False) -> str:
     )
 
 
-def _wait_child(proc: subprocess.Popen, timeout_s: float) -> tuple[int, float]:
-    """Wait for a child; returns (exit status, peak RSS [MB]) from its rusage."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
-        if pid:
-            proc.returncode = os.waitstatus_to_exitcode(status)
-            return proc.returncode, usage.ru_maxrss / 1024.0
-        if time.monotonic() > deadline:
-            proc.kill()
-            raise RuntimeError(f"bench: {proc.args[3]} did not finish within {timeout_s:g} s")
-        time.sleep(0.01)
+def _wait_child(proc: subprocess.Popen, timeout_s: float) -> int:
+    """Wait for a child; its exit status (killed and an error after ``timeout_s``)."""
+    try:
+        return proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise RuntimeError(f"bench: {proc.args[3]} did not finish within {timeout_s:g} s"
+                           ) from None
 
 
 def _fly_two_processes(mission_path: Path, folder: Path, realtime: bool, timeout_s: float
@@ -67,30 +73,37 @@ def _fly_two_processes(mission_path: Path, folder: Path, realtime: bool, timeout
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     vehicle = subprocess.Popen(
         [*cli, "vehicle", "--hil", f"udpout:127.0.0.1:{port}", "--mission", str(mission_path),
-         "--arm", "--api", "none", "--max-wall-s", str(timeout_s)],
+         "--arm", "--api", "none", "--max-wall-s", str(timeout_s),
+         "--log", str(folder / "vehicle.csv"),
+         "--summary-json", str(folder / "vehicle_summary.json")],
         stdout=subprocess.DEVNULL, stderr=open(folder / "vehicle.log", "w"), env=env)  # noqa: SIM115
     plant = None
     try:
         argv = [*cli, "plant", "--hil", f"udpin:127.0.0.1:{port}", "--mission",
-                str(mission_path), "--quiet", "--summary-json", str(folder / "summary.json")]
+                str(mission_path), "--quiet", "--summary-json", str(folder / "summary.json"),
+                "--log", str(folder / "plant.csv"), "--tlog", str(folder / "flight.tlog")]
         if realtime:
             argv += ["--mode", "realtime"]
         plant = subprocess.Popen(argv, stdout=subprocess.DEVNULL,
                                  stderr=open(folder / "plant.log", "w"), env=env)  # noqa: SIM115
-        rc, plant_rss = _wait_child(plant, timeout_s)
+        rc = _wait_child(plant, timeout_s)
         if rc != 0:
             raise RuntimeError(f"bench: the plant exited with {rc}: "
                                f"{(folder / 'plant.log').read_text()[-800:]}")
         vehicle.send_signal(signal.SIGTERM)
-        _, vehicle_rss = _wait_child(vehicle, 10.0)
+        rc = _wait_child(vehicle, 10.0)
+        if rc != 0:
+            raise RuntimeError(f"bench: the vehicle exited with {rc}: "
+                               f"{(folder / 'vehicle.log').read_text()[-800:]}")
     finally:
         for p in (plant, vehicle):
             if p is not None and p.returncode is None:
                 p.kill()
                 p.wait()
     summary = json.loads((folder / "summary.json").read_text())
-    summary["plant_rss_mb"] = plant_rss
-    summary["vehicle_rss_mb"] = vehicle_rss
+    vehicle_summary = json.loads((folder / "vehicle_summary.json").read_text())
+    summary["plant_rss_mb"] = summary["peak_rss_mb"]
+    summary["vehicle_rss_mb"] = vehicle_summary["peak_rss_mb"]
     return summary
 
 
@@ -123,13 +136,16 @@ def _fly_memory(text: str) -> float:
 
 
 def run(quick: bool = False) -> dict[str, float]:
-    from hil_bridge.bench import two_process_figures
+    from hil_bridge.bench import pingpong_figures, two_process_figures
+    from hil_bridge.sockets import LOCKSTEP_SPIN_S
 
     flight_s = 10.0 if quick else 60.0
     realtime_s = 5.0 if quick else 20.0
     figures: dict[str, float] = {}
     pp = two_process_figures("udp", 2000 if quick else 5000, 3 if quick else 5, (None, None))
     figures["pingpong_udp_unpinned_us"] = pp["pingpong_udp_us"]
+    figures["pingpong_udp_spin_us"] = pingpong_figures("udp", 2000 if quick else 5000,
+                                                       3 if quick else 5, LOCKSTEP_SPIN_S)
     with tempfile.TemporaryDirectory(prefix="quadhil-bench-") as tmp:
         folder = Path(tmp)
         lockstep = folder / "lockstep.toml"
@@ -139,6 +155,7 @@ def run(quick: bool = False) -> dict[str, float]:
         figures["sitl_udp_us"] = tick_us
         figures["sitl_udp_rtf"] = s["real_time_factor"]
         figures["sitl_udp_ratio"] = tick_us / figures["pingpong_udp_unpinned_us"]
+        figures["sitl_udp_spin_ratio"] = tick_us / figures["pingpong_udp_spin_us"]
         figures["sitl_udp_rtt_p50_us"] = s["counters"]["latency_p50_us"]
         figures["sitl_udp_rtt_p99_us"] = s["counters"]["latency_p99_us"]
         figures["peak_rss_plant_mb"] = s["plant_rss_mb"]

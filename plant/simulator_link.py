@@ -456,11 +456,14 @@ def print_summary(result: PlantRunResult, url: str, stream: TextIO = sys.stderr)
 
 
 def write_summary_json(result: PlantRunResult, path: str | os.PathLike) -> None:
-    """The run's end as JSON: how it ended, ticks, times, real-time factor, link counters and
-    (real time) the pacing statistics; NaN becomes null."""
+    """The run's end as JSON: how it ended, ticks, times, real-time factor, link counters,
+    (real time) the pacing statistics and the process's peak resident memory so far
+    (``peak_rss_mb``, ``hil_bridge.peak_rss``); NaN becomes null."""
     import dataclasses
     import json
     import math
+
+    from hil_bridge.peak_rss import peak_rss_mb
 
     def clean(value: Any) -> Any:
         if isinstance(value, float):
@@ -477,6 +480,7 @@ def write_summary_json(result: PlantRunResult, path: str | os.PathLike) -> None:
         "counters": result.counters.as_dict(),
         "realtime": dataclasses.asdict(result.realtime) if result.realtime is not None
         else None,
+        "peak_rss_mb": peak_rss_mb(),
     }
     with open(path, "w", encoding="utf-8") as f:
         json.dump(clean(doc), f, indent=2)

@@ -66,3 +66,18 @@ def test_a_value_that_is_not_a_number_is_refused(tmp_path):
     with TickLog(tmp_path / "n.csv", COLUMNS) as log, pytest.raises(TypeError,
                                                                      match="not a number"):
         log.append((1, None, 3.0, 0))
+
+
+def test_a_log_longer_than_a_formatting_block_comes_back_whole(tmp_path):
+    # GIVEN 12,001 rows (more than two blocks of the CSV writer)
+    rng = np.random.default_rng(6)
+    rows = rng.standard_normal((12_001, 3))
+    path = tmp_path / "long.csv"
+    with TickLog(path, ("t_us", "x", "y"), flush_every=997) as log:
+        for k, (x, y, _) in enumerate(rows):
+            log.append((k, x, y))
+    # WHEN read back  THEN every row, in order, exactly
+    _, data = read_ticklog(path)
+    assert data.shape == (12_001, 3)
+    assert np.array_equal(data[:, 0], np.arange(12_001))
+    assert np.array_equal(data[:, 1:], rows[:, :2])

@@ -124,6 +124,32 @@ def test_udp_vehicle_says_hello_until_data_flows_and_disarms_when_it_stops(tmp_p
     assert "HIL link lost" in err and "disarmed" in err
 
 
+def test_the_vehicle_summary_reports_its_ticks_counters_and_own_peak_memory(tmp_path):
+    # GIVEN the vehicle over UDP with a tick log and --summary-json
+    server = open_transport("udpin:127.0.0.1:0")
+    link = MavLink(server, system_id=1, component_id=200)
+    end = SimulatorEnd(link, policy="strict", reply_timeout_s=5.0)
+    summary = tmp_path / "vehicle_summary.json"
+    try:
+        with vehicle_process("--hil", f"udpout:127.0.0.1:{server.local_address[1]}", "--arm",
+                             "--log", str(tmp_path / "vehicle.csv"),
+                             "--summary-json", str(summary)) as proc, \
+                Simulator(PlantSetup(seed=5)) as sim:
+            # WHEN flown for 150 ticks, then stopped
+            _fly_lockstep(sim, end, 150)
+            _finish(proc)
+    finally:
+        link.close()
+    # THEN the summary, written after the log, holds the ticks, the HIL counters and the
+    # process's own peak memory (a Python process with numpy and pymavlink: tens of MiB)
+    import json
+
+    doc = json.loads(summary.read_text())
+    assert doc["counters"]["sensors_answered"] == 150 and doc["ticks"] >= 150
+    assert (tmp_path / "vehicle.csv").is_file()
+    assert 10.0 < doc["peak_rss_mb"] < 300.0
+
+
 def test_disarmed_vehicle_answers_zeros(tmp_path):
     # GIVEN a vehicle started without --arm
     server = open_transport("tcpin:127.0.0.1:0")

@@ -5,6 +5,7 @@ increasing time_usec, SET_MESSAGE_INTERVAL), and the lockstep wait policies."""
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import re
 import subprocess
@@ -66,14 +67,16 @@ def _finish(p: subprocess.Popen, lines: list[str], timeout_s: float = 20.0) -> s
     return "".join(lines) + (out or "")
 
 
-def test_px4_as_tcp_client_gets_the_stream_it_needs(plant_process):
+def test_px4_as_tcp_client_gets_the_stream_it_needs(plant_process, tmp_path):
     # GIVEN the plant started for PX4 (--px4: 250 Hz, px4 policy, quad-X) for 2 s of mission
     # WHEN a PX4 stand-in connects as TCP client, sends HEARTBEAT and SET_MESSAGE_INTERVAL
     # (115 every 5000 µs) and answers each HIL_SENSOR with mode 129, flags 1
     # THEN HIL_SENSOR comes every 4000 µs (strictly increasing) with IMU bits always, mag at
     # 100 Hz, baro (with temperature) at 50 Hz, HIL_GPS at 10 Hz, HIL_STATE_QUATERNION at
     # 200 Hz, the request is acknowledged, and the plant ends cleanly printing its counters
-    p, port, lines = plant_process("--px4", "--duration-s", "2", "--seed", "3")
+    summary = tmp_path / "summary.json"
+    p, port, lines = plant_process("--px4", "--duration-s", "2", "--seed", "3",
+                                   "--summary-json", str(summary))
     px4 = FakePx4(port)
     try:
         px4.hello()
@@ -100,6 +103,10 @@ def test_px4_as_tcp_client_gets_the_stream_it_needs(plant_process):
     assert len(seen.truth) == 400
     assert [(a.command, a.result) for a in seen.acks] == [(511, 0)]
     assert "replies 500" in text and "ended (duration)" in text
+    # AND the summary names the ticks and the process's own peak memory (tens of MiB)
+    doc = json.loads(summary.read_text())
+    assert doc["ended"] == "duration" and doc["counters"]["replies"] == 500
+    assert 10.0 < doc["peak_rss_mb"] < 300.0
 
 
 def test_px4_policy_holds_the_last_command_when_replies_stop(plant_process):
@@ -187,6 +194,7 @@ def test_bad_arguments_are_named():
     for args, fragment in ((["--hil", "tcpx:1:2"], "tcpx"),
                            (["--rate-hz", "333"], "rate_hz = 333"),
                            (["--reply-timeout-s", "0"], "--reply-timeout-s"),
+                           (["--spin-us", "-5"], "--spin-us"),
                            (["--hil", "/dev/ttyNONE0,115200"], "highest sensor rate that fits")):
         r = subprocess.run([sys.executable, "-m", "missions.cli", "plant", *args], cwd=ROOT,
                            capture_output=True, text=True, timeout=30)
