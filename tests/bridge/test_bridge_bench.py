@@ -40,3 +40,12 @@ def test_codec_and_memory_figures_are_measured():
                             "pymavlink_parse_sensor_us"}  # fmt: skip
     assert all(v > 0 for v in figures.values())
     assert bench.memory_exchange_us(200) > 0
+
+
+def test_the_spinning_ping_pong_is_measured_and_stops_its_peer():
+    # GIVEN a short spinning UDP ping-pong  WHEN it returns
+    before = set(_children())
+    us = bench.pingpong_figures("udp", ticks=200, rounds=1, spin_s=300e-6)
+    # THEN a positive round trip, and no peer process is left
+    assert math.isfinite(us) and us > 0
+    assert set(_children()) <= before
