@@ -213,7 +213,9 @@ class Allocator:
         f2 = fmin[2] if f2 < fmin[2] else fmax[2] if f2 > fmax[2] else f2
         f3 = b3 + mz[3] * tau_z
         f3 = fmin[3] if f3 < fmin[3] else fmax[3] if f3 > fmax[3] else f3
-        return AllocationResult((f0, f1, f2, f3), (tau_x, tau_y, tau_z), thrust, sat)
+        # tuple.__new__: the NamedTuple without its Python-level __new__ (every tick)
+        return tuple.__new__(AllocationResult, ((f0, f1, f2, f3), (tau_x, tau_y, tau_z),
+                                                thrust, sat))
 
 
 class EscMap:

@@ -87,7 +87,8 @@ class TrajectoryGenerator:
         q_c = self.q_c
         wx, wy, wz = self.omega_c
         ux, uy, uz = self.acceleration(q_r, q_c, (wx, wy, wz))
-        cmd = Command(q_c, (wx, wy, wz), (ux, uy, uz))
+        # tuple.__new__: the NamedTuple without its Python-level __new__ (every tick)
+        cmd = tuple.__new__(Command, (q_c, (wx, wy, wz), (ux, uy, uz)))
         # the state integrates u_c − ν_h; the feed-forward ω̇_c stays the unhedged u_c
         # (Johnson & Calise: feeding the hedged acceleration forward would close a loop of
         # one tick on ω̇_c itself through ν_h)

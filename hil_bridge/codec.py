@@ -127,6 +127,7 @@ _X_ACTUATOR = CRC_EXTRA[MSG_ID_HIL_ACTUATOR_CONTROLS]
 _X_GPS = CRC_EXTRA[MSG_ID_HIL_GPS]
 _X_TRUTH = CRC_EXTRA[MSG_ID_HIL_STATE_QUATERNION]
 _PAD_CONTROLS = (0.0,) * N_CONTROLS
+_new = tuple.__new__
 
 
 class EncodeError(ValueError):
@@ -288,7 +289,7 @@ _MG_TO_M_S2 = STANDARD_GRAVITY_M_S2 * 1e-3
 def _truth_record(t: tuple) -> GroundTruthFrame:
     """GroundTruthFrame of the unpacked HIL_STATE_QUATERNION fields (wire order)."""
     g = _MG_TO_M_S2
-    return GroundTruthFrame(
+    return _new(GroundTruthFrame, (
         t[0],  # t_us
         (t[1], t[2], t[3], t[4]),  # q_NB
         (t[5], t[6], t[7]),  # omega_B_rad_s
@@ -299,7 +300,7 @@ def _truth_record(t: tuple) -> GroundTruthFrame:
         (t[16] * g, t[17] * g, t[18] * g),  # accel_B_m_s2
         t[14] * 0.01,  # ind_airspeed_m_s
         t[15] * 0.01,  # true_airspeed_m_s
-    )
+    ))
 
 
 def unpack_truth(p: bytes) -> GroundTruthFrame:
@@ -380,6 +381,8 @@ def decode_hil(frame: bytes) -> Any:
 
 # Fast decoders of the link's receive path: frame -> record, or INVALID when a used value
 # is NaN/inf (the same rule as ``invalid_reason``, checked on the unpacked tuple first).
+# Records are built with ``tuple.__new__`` (all fields given, in order): the same NamedTuple
+# without the Python-level ``__new__`` call, a third of the cost.
 INVALID = object()
 
 
@@ -391,10 +394,10 @@ def _fast_sensor(frame: bytes) -> Any:
         t = _SENSOR.unpack(frame[HEADER_LEN : HEADER_LEN + n] + _ZEROS[: _SENSOR_LEN - n])
     s = t[1] + t[2] + t[3] + t[4] + t[5] + t[6] + t[7] + t[8] + t[9] + t[10] + t[11] + t[12]
     s += t[13]
-    r = SensorFrame(
+    r = _new(SensorFrame, (
         t[0], (t[1], t[2], t[3]), (t[4], t[5], t[6]), (t[7], t[8], t[9]),
         t[10], t[11], t[12], t[13], t[14], t[15],
-    )  # fmt: skip
+    ))  # fmt: skip
     if s - s != 0.0 and invalid_reason(r) is not None:  # some value is NaN/inf: is it used?
         return INVALID
     return r
@@ -409,7 +412,7 @@ def _fast_actuator(frame: bytes) -> Any:
     s = t[2] + t[3] + t[4] + t[5]
     if s - s != 0.0:
         return INVALID
-    return ActuatorFrame(t[0], t[2:18], t[18], t[1])
+    return _new(ActuatorFrame, (t[0], t[2:18], t[18], t[1]))
 
 
 def _fast_truth(frame: bytes) -> Any:

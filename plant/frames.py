@@ -234,7 +234,8 @@ def body_state_from_pybullet(
         p_N = (pos_W[1], pos_W[0], -pos_W[2])
         v_N = (lin_W[1], lin_W[0], -lin_W[2])
         w_N = (ang_W[1], ang_W[0], -ang_W[2])
-        return BodyState(p_N, q_NB, v_N, rotate_inv(q_NB, w_N))
+        # tuple.__new__: the NamedTuple without its Python-level __new__ (every step)
+        return tuple.__new__(BodyState, (p_N, q_NB, v_N, rotate_inv(q_NB, w_N)))
     x, y, z, w = orn_WP_xyzw
     lw, lx, ly, lz = _q_LP(offset.q_BP)
     q_WL = quat_mul((w, x, y, z), (lw, -lx, -ly, -lz))  # q_WP ⊗ q_PL
