@@ -154,6 +154,9 @@ class FlightCore:
         self.dt_us = setup.dt_us
         self.dt = self.dt_us * 1e-6
         self._frame = frame_type or ActuatorOutput
+        # a NamedTuple record (t_us, controls, mode, flags) is built with tuple.__new__ on the
+        # armed path: the same record without the Python-level __new__ call
+        self._frame_tuple = isinstance(self._frame, type) and issubclass(self._frame, tuple)
         self.geometry = rotor_geometry(setup.geometry, d.arm_length_m)
         self.alloc = Allocator.from_design(d, self.geometry)
         self.esc = EscMap(d)
@@ -558,8 +561,10 @@ class FlightCore:
         self._cmd_last = (cmd_q, cmd_w, q)  # the body-frame command rate, when asked for
         self._log = self._row(t, mission_t, cmd_q, cmd_w, q_r, u, tau_b, tau_c, res, ach)
         controls = u + _ZEROS12
-        return self._frame(t, controls, MODE_FLAG_CUSTOM_MODE_ENABLED | MODE_FLAG_SAFETY_ARMED,
-                           ACTUATOR_FLAG_LOCKSTEP)
+        mode = MODE_FLAG_CUSTOM_MODE_ENABLED | MODE_FLAG_SAFETY_ARMED
+        if self._frame_tuple:
+            return tuple.__new__(self._frame, (t, controls, mode, ACTUATOR_FLAG_LOCKSTEP))
+        return self._frame(t, controls, mode, ACTUATOR_FLAG_LOCKSTEP)
 
     # -- logs ----------------------------------------------------------------------------
     def _row(self, t, mission_t, cmd_q, cmd_w, q_r, u, tau_b, tau_c, res, ach) -> tuple:

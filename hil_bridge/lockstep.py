@@ -175,7 +175,7 @@ class SimulatorEnd:
         has not come (or was already returned). Everything already received is looked at,
         even with ``timeout_s`` 0."""
         link = self.link
-        start = _perf_ns()
+        start = _perf_ns() if timeout_s > 0 else 0
         items = self._take(timeout_s) if self._backlog else link.recv(timeout_s)
         if len(items) == 1 and not self._answered:  # the lockstep case: one reply
             a = items[0]
@@ -404,7 +404,7 @@ class ControllerEnd:
         if not pending and self.sensor_flowing:
             # the lockstep case: one new id-0 sensor frame in one read
             link = self.link
-            start = _perf_ns()
+            start = _perf_ns() if timeout_s > 0 else 0
             items = link.recv(timeout_s)
             if link.generation != self._gen:
                 self._new_peer()
@@ -422,7 +422,9 @@ class ControllerEnd:
             if items:
                 self._sort(items)
             # what is left of the timeout for the general loop below
-            timeout_s = max(0.0, timeout_s - (_perf_ns() - start) / 1e9) if link.had_data else 0.0
+            if timeout_s > 0:
+                timeout_s = (max(0.0, timeout_s - (_perf_ns() - start) / 1e9) if link.had_data
+                             else 0.0)
         if not pending:
             link = self.link
             end = _perf_ns() + int(timeout_s * 1e9) if timeout_s > 0 else 0

@@ -20,6 +20,8 @@ import time
 from pathlib import Path
 
 _TS = struct.Struct(">Q")
+_time_ns = time.time_ns
+_monotonic_ns = time.monotonic_ns
 
 
 class TlogWriter:
@@ -50,10 +52,10 @@ class TlogWriter:
     def write(self, frame: bytes, t_unix_us: int | None = None) -> None:
         """Log one frame (time of send or receipt, µs since the Unix epoch; now by default)."""
         parts = self._parts
-        parts.append(_TS.pack(time.time_ns() // 1000 if t_unix_us is None else t_unix_us))
+        parts.append(_TS.pack(_time_ns() // 1000 if t_unix_us is None else t_unix_us))
         parts.append(frame)
         if len(parts) >= 2 * self._flush_frames or (
-            time.monotonic_ns() - self._last_flush_ns >= self._interval_ns
+            _monotonic_ns() - self._last_flush_ns >= self._interval_ns
         ):
             self.flush()
 

@@ -33,6 +33,7 @@ from hil_bridge.records import (
     FIELDS_BARO,
     FIELDS_IMU,
     FIELDS_MAG,
+    MODE_FLAG_SAFETY_ARMED,
     ActuatorFrame,
     GpsFrame,
     GroundTruthFrame,
@@ -215,7 +216,7 @@ class Simulator:
             (link lost): the rotors are stopped like a disarmed command.
         """
         t = self.t_us
-        armed = actuator is not None and actuator.armed
+        armed = actuator is not None and actuator.mode & MODE_FLAG_SAFETY_ARMED != 0
         if self.t_start_us is None and armed:
             self.t_start_us = t
             self._held = False
@@ -232,7 +233,7 @@ class Simulator:
         self._row = (
             t, *before.q_NB, *before.omega_B_rad_s, *before.p_N_m, *before.v_N_m_s,
             speeds[0], speeds[1], speeds[2], speeds[3], cmd[0], cmd[1], cmd[2], cmd[3],
-            1 if armed else 0, self.payload_kg, *self._dist_torque, *self._dist_force,
+            1 if armed else 0, self._payload_kg, *self._dist_torque, *self._dist_force,
         )
         if self._held:
             self._hold_tick()
