@@ -66,16 +66,19 @@ class MotorModel:
         a = self._alpha
         cf = self._cf
         w = self.omega_rad_s
-        f = [0.0, 0.0, 0.0, 0.0]
+        p0, p1, p2, p3 = w  # the speeds at the start of the tick
+        t0, t1, t2, t3 = omega_tar_rad_s
+        n0 = p0 + a * (t0 - p0)
+        n1 = p1 + a * (t1 - p1)
+        n2 = p2 + a * (t2 - p2)
+        n3 = p3 + a * (t3 - p3)
+        w[0], w[1], w[2], w[3] = n0, n1, n2, n3
         timing = self._timing
-        for i in range(4):
-            w0 = w[i]
-            w1 = w0 + a * (omega_tar_rad_s[i] - w0)
-            w[i] = w1
-            if timing == 0:
-                f[i] = cf * w0 * w0
-            elif timing == 1:
-                f[i] = cf * w1 * w1
-            else:
-                f[i] = cf * 0.5 * (w0 * w0 + w1 * w1)
-        return self._alloc.wrench((f[0], f[1], f[2], f[3]))
+        if timing == 0:
+            f = (cf * p0 * p0, cf * p1 * p1, cf * p2 * p2, cf * p3 * p3)
+        elif timing == 1:
+            f = (cf * n0 * n0, cf * n1 * n1, cf * n2 * n2, cf * n3 * n3)
+        else:
+            f = (cf * 0.5 * (p0 * p0 + n0 * n0), cf * 0.5 * (p1 * p1 + n1 * n1),
+                 cf * 0.5 * (p2 * p2 + n2 * n2), cf * 0.5 * (p3 * p3 + n3 * n3))
+        return self._alloc.wrench(f)
