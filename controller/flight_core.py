@@ -577,20 +577,13 @@ class FlightCore:
         seq = self.sequencer
         b = self.estimator.bias
         h_sp = seq.height_sp_m
+        # every piece has its fixed length (4 or 3); unpacking them is the cheapest build
         return (
-            t, mission_t, 1, 1 if self.adaptive else 0,
-            q[0], q[1], q[2], q[3], w[0], w[1], w[2],
-            cmd_q[0], cmd_q[1], cmd_q[2], cmd_q[3], cmd_w[0], cmd_w[1], cmd_w[2],
-            q_r[0], q_r[1], q_r[2], q_r[3],
+            t, mission_t, 1, 1 if self.adaptive else 0, *q, *w, *cmd_q, *cmd_w, *q_r,
             h_sp if h_sp is not None else math.nan,
             self._h_est if self._h_est is not None else math.nan, self._vz_est,
-            u[0], u[1], u[2], u[3],
-            th[0], th[1], th[2], lam[0], lam[1], lam[2], td[0], td[1], td[2],
-            e[0], e[1], e[2],
-            tau_b[0], tau_b[1], tau_b[2], tau_c[0], tau_c[1], tau_c[2],
-            res.tau_N_m[0], res.tau_N_m[1], res.tau_N_m[2], ach[0], ach[1], ach[2],
-            res.thrust_total_N, ach[3], res.saturation,
-            b[0], b[1], b[2],
+            *u, *th, *lam, *td, *e, *tau_b, *tau_c, *res.tau_N_m, ach[0], ach[1], ach[2],
+            res.thrust_total_N, ach[3], res.saturation, *b,
         )
 
     def _idle_row(self, t: int) -> tuple:

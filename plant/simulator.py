@@ -232,8 +232,8 @@ class Simulator:
         cmd = rotors.commands
         self._row = (
             t, *before.q_NB, *before.omega_B_rad_s, *before.p_N_m, *before.v_N_m_s,
-            speeds[0], speeds[1], speeds[2], speeds[3], cmd[0], cmd[1], cmd[2], cmd[3],
-            1 if armed else 0, self._payload_kg, *self._dist_torque, *self._dist_force,
+            *speeds, *cmd, 1 if armed else 0, self._payload_kg, *self._dist_torque,
+            *self._dist_force,
         )
         if self._held:
             self._hold_tick()
