@@ -14,6 +14,9 @@ peer's whole answer. With a spin budget, a wait first polls the socket without s
 before for the rest of the timeout. The spin adapts: a wait that outlasts the budget turns it
 off, and it comes back on the next wait that ends within the budget, so a peer that answers
 at its own pace (real-time mode, a slow autopilot) costs one spun-out budget, not a core.
+Real time gets no spin on purpose: on a 2-vCPU virtual machine a process polling while its
+peer sleeps was measured to delay the peer's wake-ups (and the plant's pacer) by hundreds
+of µs, so the plant spins in lockstep only and the vehicle's rule keeps it off at 1 ms.
 """
 
 from __future__ import annotations
