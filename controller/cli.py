@@ -53,6 +53,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         + " and ".join(DEFAULT_API) + " (PX4's API and GCS ports); "
                         "--api none: no ground link")
     p.add_argument("--log", default=None, metavar="vehicle.csv", help="write the tick log")
+    p.add_argument("--truth-log", default=None, metavar="plant.csv",
+                   help="log the plant as HIL_STATE_QUATERNION shows it (asked for at the tick "
+                        "rate), in the plant log's columns: for plants that are not ours")
+    p.add_argument("--tlog", default=None, metavar="flight.tlog",
+                   help="write every frame of the HIL link (MAVLink tlog)")
+    p.add_argument("--duration-s", type=float, default=None,
+                   help="stop after this much mission time (from the first armed tick)")
     p.add_argument("--rate-hz", type=int, default=None,
                    help="tick rate of the plant's HIL_SENSOR (default 1000)")
     p.add_argument("--signing-key", default=None, metavar="KEY",
@@ -113,7 +120,8 @@ def main(args: argparse.Namespace) -> int:
         vehicle = Vehicle(setup, args.hil, api_urls=api_urls(args.api), arm=args.arm,
                           log_path=args.log,
                           signing_key=args.signing_key, link_timeout_s=args.link_timeout_s,
-                          spin_s=args.spin_us * 1e-6)
+                          spin_s=args.spin_us * 1e-6, truth_log_path=args.truth_log,
+                          tlog_path=args.tlog, duration_s=args.duration_s)
     except (ValueError, OSError) as exc:
         print(f"quadhil vehicle: {exc}", file=sys.stderr)
         return 2

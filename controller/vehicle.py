@@ -17,10 +17,15 @@ One loop, one thread (like PX4's mc_att_control module around its AttitudeContro
 * The ground link, if URLs are given: ``GroundLink(urls, vehicle=core)``, serviced once per
   loop iteration (non-blocking), closed at exit.
 * The tick log (``vehicle.csv``, ``VEHICLE_LOG_COLUMNS``) through ``hil_bridge.ticklog``.
+* Flying someone else's plant (``quadhil run --plant URL``), the vehicle can log what it sees
+  of the plant (``truth_log_path``, ``OBSERVED_PLANT_COLUMNS``: the columns of the plant's own
+  log that HIL_STATE_QUATERNION carries, asked for at the tick rate; the others NaN), write the
+  link's tlog, and end after ``duration_s`` of mission time.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import sys
@@ -43,6 +48,25 @@ MAV_SEVERITY_WARNING = 4
 POLL_S = 0.002  # longest wait for a sensor frame before the ground link is serviced
 IDLE_POLL_S = 0.05  # without a ground link (poll returns as soon as a frame comes)
 TRUTH_REQUEST_S = 1.0  # repeat the truth-stream request this often while none arrives
+EARTH_RADIUS_M = 6_371_000.0  # PX4's local projection (plant.gps uses the same sphere)
+_NAN = float("nan")
+OBSERVED_PLANT_COLUMNS: tuple[str, ...] = (
+    "t_us",
+    "true_qw", "true_qx", "true_qy", "true_qz",
+    "true_p_rad_s", "true_q_rad_s", "true_r_rad_s",
+    "pos_n_m", "pos_e_m", "pos_d_m",
+    "vel_n_m_s", "vel_e_m_s", "vel_d_m_s",
+    "rotor1_rad_s", "rotor2_rad_s", "rotor3_rad_s", "rotor4_rad_s",
+    "u1", "u2", "u3", "u4",
+    "armed",
+    "payload_kg",
+    "dist_tx_N_m", "dist_ty_N_m", "dist_tz_N_m",
+    "dist_fx_N", "dist_fy_N", "dist_fz_N",
+)
+"""The plant log's columns (``plant.simulator.PLANT_LOG_COLUMNS``, same names) as the vehicle
+observes them: attitude, rates, NED position (from the first truth fix; down from the ground
+altitude EST_GND_ALT) and velocity from HIL_STATE_QUATERNION, the ESC commands it sent;
+rotor speeds, payload and disturbances, which no HIL message carries, are NaN."""
 
 
 class Vehicle:
@@ -69,11 +93,17 @@ class Vehicle:
         link_timeout_s: float = 1.0,
         out: TextIO | None = None,
         spin_s: float = 0.0,
+        truth_log_path: str | os.PathLike | None = None,
+        tlog_path: str | os.PathLike | None = None,
+        duration_s: float | None = None,
     ) -> None:
         if not link_timeout_s > 0.0:
             raise ValueError(f"link_timeout_s = {link_timeout_s!r} must be > 0")
         if not spin_s >= 0.0:
             raise ValueError(f"spin_s = {spin_s!r} must be >= 0")
+        if duration_s is not None and not duration_s > 0.0:
+            raise ValueError(f"duration_s = {duration_s!r} must be > 0")
+        self.duration_us = None if duration_s is None else round(duration_s * 1e6)
         self.out = out if out is not None else sys.stderr
         self.setup = setup
         self.core = FlightCore(setup, frame_type=ActuatorFrame)
@@ -82,9 +112,11 @@ class Vehicle:
         self.link: MavLink | None = None
         self.ground = None
         self.log: TickLog | None = None
+        self.truth_log: TickLog | None = None
+        self._origin: tuple[float, float] | None = None
         try:
             self.link = MavLink(open_transport(hil_url), system_id=1, component_id=1,
-                                signing=signing_key)
+                                signing=signing_key, tlog_path=tlog_path)
             self.end = ControllerEnd(self.link)
             set_spin = getattr(self.link.transport, "set_spin", None)
             if set_spin is not None and spin_s:
@@ -95,6 +127,8 @@ class Vehicle:
                 self.ground = GroundLink(list(api_urls), vehicle=self.core)
             if log_path is not None:
                 self.log = TickLog(log_path, VEHICLE_LOG_COLUMNS)
+            if truth_log_path is not None:
+                self.truth_log = TickLog(truth_log_path, OBSERVED_PLANT_COLUMNS)
         except Exception:
             self.close()
             raise
@@ -143,11 +177,22 @@ class Vehicle:
                     self.say(f"sensor data flowing (first frame at {sensor.t_us} µs)")
                 self._last_sensor_wall = now
                 ticks += 1
-                if self.setup.estimator == "truth":
+                if self.setup.estimator == "truth" or self.truth_log is not None:
                     self._want_truth(now, sensor.t_us)
+                if self.truth_log is not None:
+                    self._log_truth(sensor.t_us, act)
+                if (self.duration_us is not None and core.t_start_us is not None
+                        and core.t_us - core.t_start_us + core.dt_us >= self.duration_us):
+                    # the tick just flown ends the mission (ticks 0 .. N-1 fly N ticks)
+                    self.say(f"mission time {self.duration_us * 1e-6:g} s flown, stopping")
+                    break
             elif (self._last_sensor_wall is not None
                   and now - self._last_sensor_wall > self.link_timeout_s):
+                flying = core.t_start_us is not None
                 self._link_lost(now)
+                if flying and self.duration_us is not None:
+                    self.say("the mission cannot be completed without the plant")
+                    return 1
             if ground is not None:
                 ground.service(now)
             if max_ticks is not None and ticks >= max_ticks:
@@ -168,6 +213,26 @@ class Vehicle:
             self.core.dt_us, 0, 0, 0, 0, 0,
         ))
 
+    def _log_truth(self, t_us: int, act: ActuatorFrame) -> None:
+        """One OBSERVED_PLANT_COLUMNS row: the latest truth frame (NaN before the first)."""
+        tr = self.end.latest_truth
+        c = act.controls
+        armed = 1 if act.mode & 128 else 0
+        if tr is None:
+            row = (t_us, *(_NAN,) * 13, *(_NAN,) * 4, c[0], c[1], c[2], c[3], armed,
+                   *(_NAN,) * 7)
+        else:
+            if self._origin is None:
+                self._origin = (tr.lat_deg, tr.lon_deg)
+            lat0, lon0 = self._origin
+            n = math.radians(tr.lat_deg - lat0) * EARTH_RADIUS_M
+            e = math.radians(tr.lon_deg - lon0) * EARTH_RADIUS_M * math.cos(math.radians(lat0))
+            d = -(tr.alt_m - self.core.params.get("EST_GND_ALT"))
+            q, w, v = tr.q_NB, tr.omega_B_rad_s, tr.vel_N_m_s
+            row = (t_us, q[0], q[1], q[2], q[3], w[0], w[1], w[2], n, e, d, v[0], v[1], v[2],
+                   *(_NAN,) * 4, c[0], c[1], c[2], c[3], armed, *(_NAN,) * 7)
+        self.truth_log.append(row)
+
     def _link_lost(self, now: float) -> None:
         self.links_lost += 1
         self._last_sensor_wall = None
@@ -180,14 +245,14 @@ class Vehicle:
 
     # -- teardown ------------------------------------------------------------------------
     def close(self) -> None:
-        for part in (self.log, self.ground, self.link):
+        for part in (self.log, self.truth_log, self.ground, self.link):
             if part is not None:
                 try:
                     part.close()
                 except Exception as exc:  # closing the rest matters more than this one
                     print(f"quadhil vehicle: closing {type(part).__name__}: {exc}",
                           file=self.out)
-        self.log = self.ground = self.link = None
+        self.log = self.truth_log = self.ground = self.link = None
 
     def __enter__(self) -> Vehicle:
         return self

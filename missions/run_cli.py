@@ -23,6 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="use a running plant at this HIL URL instead of starting one")
     p.add_argument("--vehicle", metavar="URL", default=None,
                    help="use a running vehicle: its MAVSDK URL, e.g. udpin://127.0.0.1:14540")
+    p.add_argument("--hil", metavar="URL", default=None,
+                   help="with --vehicle: the plant's HIL server, where that vehicle connects "
+                        "(default tcpin:127.0.0.1:4560 / udpin:127.0.0.1:14560 by --link)")
     p.add_argument("--serial-device", metavar="DEV", default=None,
                    help="serial link: the plant's device (default: a pseudo-terminal pair)")
     p.add_argument("--baud", type=int, default=2_000_000,
@@ -43,7 +46,8 @@ def main(args: argparse.Namespace) -> int:
         return 2
     options = RunOptions(
         out_dir=Path(args.out), link=args.link, realtime=args.realtime,
-        plant_url=args.plant, vehicle_url=args.vehicle, serial_device=args.serial_device,
+        plant_url=args.plant, vehicle_url=args.vehicle, hil_url=args.hil,
+        serial_device=args.serial_device,
         baud=args.baud, gcs_url=args.gcs or None,
         progress=None if args.quiet else sys.stderr,
     )

@@ -50,7 +50,11 @@ class RunOptions:
     plant_url : a running plant's HIL server URL (e.g. ``tcp:127.0.0.1:4560``): the runner
         does not start a plant; the vehicle it starts connects there.
     vehicle_url : a running vehicle's MAVSDK URL (e.g. ``udpin://127.0.0.1:14540``): the
-        runner does not start a vehicle and flies the one that talks there.
+        runner does not start a vehicle and flies the one that talks there; its side of the
+        flight comes from its telemetry streams (``missions.vehicle_stream``).
+    hil_url : with ``vehicle_url``, the plant's HIL server, where that vehicle connects
+        (default per link: ``tcpin:127.0.0.1:4560``, ``udpin:127.0.0.1:14560``, or
+        ``serial_device``).
     serial_device : for link "serial", the plant's device (``/dev/ttyACM0``); None: a
         pseudo-terminal pair is made and the vehicle gets the other end.
     gcs_url : an extra ground link of the vehicle (QGroundControl, MAVProxy); None: none.
@@ -63,6 +67,7 @@ class RunOptions:
     realtime: bool = False
     plant_url: str | None = None
     vehicle_url: str | None = None
+    hil_url: str | None = None
     serial_device: str | None = None
     baud: int = SERIAL_BAUD
     gcs_url: str | None = "udpout:127.0.0.1:14550"
@@ -262,6 +267,28 @@ def _hil_urls(mission: Mission, options: RunOptions, stack: contextlib.ExitStack
     raise RunError(f"link {mission.link!r} is not a process link")
 
 
+def _external_vehicle_hil(mission: Mission, options: RunOptions) -> str:
+    """The plant's HIL server URL for a vehicle that is not ours."""
+    if options.hil_url:
+        return options.hil_url
+    if mission.link == "serial":
+        if not options.serial_device:
+            raise RunError("--vehicle over serial needs --serial-device (the board's port)")
+        return f"{options.serial_device},{options.baud}"
+    return {"tcp": "tcpin:127.0.0.1:4560", "udp": "udpin:127.0.0.1:14560"}[mission.link]
+
+
+def _vehicle_side_from_stream(mission: Mission, recorder: Any, out: Path) -> None:
+    from missions.vehicle_stream import vehicle_log_from_stream
+
+    recorder.save(out / "vehicle_stream.json")
+    try:
+        vehicle_log_from_stream(out / "plant.csv", out / "vehicle_stream.json", mission,
+                                out / "vehicle.csv")
+    except ValueError as exc:
+        raise RunError(f"{mission.name}: {exc}") from None
+
+
 def _vehicle_model_file(mission: Mission, out: Path) -> Path:
     """The vehicle's own mission file: [mission] and [design] and the law, nothing it must
     receive over MAVLink (parameters and events come from the ground, as on a real vehicle)."""
@@ -291,8 +318,11 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
     with contextlib.ExitStack() as stack:
         if options.plant_url:
             plant_url, vehicle_hil = None, options.plant_url
+        elif options.vehicle_url:
+            plant_url, vehicle_hil = _external_vehicle_hil(mission, options), ""
         else:
             plant_url, vehicle_hil = _hil_urls(mission, options, stack)
+        recorder = None
         try:
             if options.vehicle_url:
                 api_url = options.vehicle_url
@@ -308,10 +338,19 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                         "--log", str(out / "vehicle.csv")]
                 if options.gcs_url:
                     argv += ["--api", options.gcs_url]
+                if plant_url is None:  # someone else's plant: the vehicle logs what it sees
+                    argv += ["--truth-log", str(out / "plant.csv"), "--tlog",
+                             str(out / "flight.tlog"), "--duration-s", str(mission.duration_s),
+                             "--summary-json", str(out / "vehicle_summary.json")]
                 vehicle = _start("vehicle", argv, out / "vehicle.log", options)
                 _say(options, f"run: {mission.name}: vehicle started (HIL {vehicle_hil}, "
                               f"ground {api_url})")
             driver = stack.enter_context(VehicleDriver(api_url, log_path=out / "mavsdk.log"))
+            if options.vehicle_url:
+                from missions.vehicle_stream import StreamRecorder
+
+                recorder = StreamRecorder(driver.system)
+                stack.callback(recorder.close)
             kinds = {s.name: s.kind for s in PARAM_SPECS}
             driver.set_params(dict(mission.controller), kinds)
             driver.upload_mission(mission.mission_items())
@@ -321,7 +360,7 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
             _say(options, f"run: {mission.name}: {len(mission.controller)} parameters set, "
                           f"{len(mission.controller_events)} mission items uploaded, armed")
             if plant_url is None:
-                return _follow_running_plant(mission, driver, options)
+                return _follow_external_plant(mission, vehicle, out, options)
             argv = [*cli, "plant", "--hil", plant_url, "--mission",
                     str(out / "mission.toml"), "--log", str(out / "plant.csv"),
                     "--tlog", str(out / "flight.tlog"), "--mode", mission.mode,
@@ -344,6 +383,8 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
             if vehicle is not None and vehicle.popen.poll() is not None:
                 raise RunError(f"{mission.name}: the vehicle exited early (status "
                                f"{vehicle.popen.returncode})\n{_tail(vehicle)}")
+            if recorder is not None:
+                _vehicle_side_from_stream(mission, recorder, out)
             summary = json.loads((out / "plant_summary.json").read_text(encoding="utf-8"))
             return {
                 "link": mission.link, "mode": mission.mode, "plant_process_wall_s": wall,
@@ -365,11 +406,37 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                 _say(options, f"run: vehicle exited with status {rc_vehicle}\n{_tail(vehicle)}")
 
 
-def _follow_running_plant(mission: Mission, driver: Any, options: RunOptions) -> dict[str, Any]:
-    raise RunError(
-        f"{mission.name}: with --plant URL the plant is not ours and its truth log is not "
-        "available to this run; start the plant with --log and --tlog and collect them"
-    )
+def _follow_external_plant(mission: Mission, vehicle: _Proc | None, out: Path,
+                           options: RunOptions) -> dict[str, Any]:
+    """A plant that is not ours flies the mission: our vehicle logs the plant as its
+    HIL_STATE_QUATERNION shows it (``plant.csv`` with NaN where no HIL message tells, e.g.
+    rotor speeds), writes the tlog, and ends after the mission's duration."""
+    if vehicle is None:
+        raise RunError(
+            f"{mission.name}: with both --plant and --vehicle nothing of the flight runs "
+            "here to log it; start one of them through this runner"
+        )
+    t0 = time.perf_counter()
+    timeout_s = 120.0 + 20.0 * mission.duration_s
+    _say(options, f"run: {mission.name}: flying the plant at {options.plant_url} for "
+                  f"{mission.duration_s} s of mission time")
+    try:
+        rc = vehicle.popen.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        raise RunError(f"{mission.name}: the flight did not end within {timeout_s:g} s of wall "
+                       f"time (is the plant at {options.plant_url} running?)\n"
+                       f"{_tail(vehicle)}") from None
+    wall = time.perf_counter() - t0
+    vehicle.reader.join(timeout=2.0)
+    if rc != 0:
+        raise RunError(f"{mission.name}: the vehicle exited with status {rc}\n{_tail(vehicle)}")
+    summary = json.loads((out / "vehicle_summary.json").read_text(encoding="utf-8"))
+    return {
+        "link": f"external plant {options.plant_url}", "mode": mission.mode,
+        "flight_wall_s": wall, "real_time_factor": mission.duration_s / wall,
+        "link_counters": {"vehicle": summary["counters"]},
+        "plant_observed_by_vehicle": True,
+    }
 
 
 # -- outputs ------------------------------------------------------------------------------
