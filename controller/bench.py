@@ -29,7 +29,6 @@ from hil_bridge.records import (
     FIELDS_BARO,
     FIELDS_IMU,
     FIELDS_MAG,
-    ActuatorFrame,
     GpsFrame,
     SensorFrame,
 )
@@ -56,8 +55,7 @@ def _stream(n: int) -> tuple[list[SensorFrame], dict[int, GpsFrame]]:
 
 
 def _time_steps(adaptive: bool, n: int, warm: int) -> list[int]:
-    core = FlightCore(VehicleSetup(param_overrides={"ADAPTIVE": int(adaptive)}),
-                      frame_type=ActuatorFrame)
+    core = FlightCore(VehicleSetup(param_overrides={"ADAPTIVE": int(adaptive)}))
     core.arm()
     frames, gps = _stream(n + warm)
     out = []

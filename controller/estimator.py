@@ -40,13 +40,9 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-# HIL_SENSOR.fields_updated groups: the bits of hil_bridge.records (pure controller modules do
-# not import the bridge; tests/controller check that these copies agree).
-FIELDS_ACCEL = 0b111
-FIELDS_GYRO = 0b111000
-FIELDS_MAG = 0b111000000
-FIELDS_ABS_PRESSURE = 1 << 9
-FIELDS_RESET = 1 << 31
+from hil_bridge.records import FIELDS_ACCEL, FIELDS_MAG, FIELDS_RESET
+
+FIELDS_ABS_PRESSURE = 1 << 9  # the abs_pressure bit of the BARO group
 
 GPS_STALE_US = 500_000  # a GPS fix older than this no longer aids the tilt
 FAST_HEADING_S = 0.5  # after the first heading: magnetometer gain ×(1 + FAST_HEADING_GAIN)

@@ -18,22 +18,20 @@ With ``estimator = "truth"`` the attitude, rates and height are HIL_STATE_QUATER
 (propagated over the ticks since its sample); when it is older than TRUTH_STALE_US the
 complementary filter, which always runs, stands in (counted in ``truth_stale_ticks``).
 
-``FlightCore`` implements ``controller.vehicle_api.VehicleControl`` for the ground link. It
-does not import the bridge (tests/test_layering.py): ``frame_type`` builds the actuator frame,
-``hil_bridge.records.ActuatorFrame`` in the vehicle process; by default ``ActuatorOutput``,
-a record with the same fields.
+``FlightCore`` implements ``controller.vehicle_api.VehicleControl`` for the ground link. Its
+records in and out are the HIL link's typed records (``hil_bridge.records``: pure data, the one
+module of the bridge that pure modules may import, tests/test_layering.py).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import NamedTuple
 
 from controller import quat
 from controller.allocation import SAT_THRUST, Allocator, EscMap
 from controller.baseline import AttitudeLaw, PaperBaseline
-from controller.estimator import FIELDS_RESET, ComplementaryFilter, EstimatorGains
+from controller.estimator import ComplementaryFilter, EstimatorGains
 from controller.events import AdaptationSwitch, ControllerEvent
 from controller.hedging import MotorModel
 from controller.height import HeightGains, HeightHold
@@ -56,35 +54,20 @@ from controller.vehicle_api import (
     OffboardSetpoint,
     VehicleTelemetry,
 )
+from hil_bridge.records import (
+    ACTUATOR_FLAG_LOCKSTEP,
+    FIELDS_RESET,
+    MODE_FLAG_CUSTOM_MODE_ENABLED,
+    MODE_FLAG_SAFETY_ARMED,
+    N_CONTROLS,
+    ActuatorFrame,
+)
 
-# the HIL_ACTUATOR_CONTROLS bits (as hil_bridge.records; tests check the copies agree)
-MODE_FLAG_CUSTOM_MODE_ENABLED = 1
-MODE_FLAG_SAFETY_ARMED = 128
-ACTUATOR_FLAG_LOCKSTEP = 1
-N_CONTROLS = 16
 _ZEROS16 = (0.0,) * N_CONTROLS
 _ZEROS12 = (0.0,) * (N_CONTROLS - 4)  # the unused channels after the four motors
 
 AIRBORNE_HEIGHT_M = 0.25  # above this at arming the design rotor model starts at hover trim
 TRUTH_STALE_US = 20_000  # older ground truth: the complementary filter stands in
-
-
-class ActuatorOutput(NamedTuple):
-    """The default actuator record: the fields of ``hil_bridge.records.ActuatorFrame``."""
-
-    t_us: int
-    controls: tuple[float, ...]
-    mode: int
-    flags: int
-
-    @property
-    def armed(self) -> bool:
-        return bool(self.mode & MODE_FLAG_SAFETY_ARMED)
-
-    @property
-    def motors(self) -> tuple[float, float, float, float]:
-        c = self.controls
-        return (c[0], c[1], c[2], c[3])
 
 
 def _xyz(prefix: str, suffix: str = "") -> tuple[str, str, str]:
@@ -136,11 +119,10 @@ class FlightCore:
     """The vehicle's 1 kHz loop (see the module docstring).
 
     setup : VehicleSetup; augment : False builds the paper's law without MRAC (the reference
-    for "adaptation off equals the baseline"); frame_type : the actuator record class.
+    for "adaptation off equals the baseline").
     """
 
-    def __init__(self, setup: VehicleSetup, *, augment: bool = True,
-                 frame_type: Callable[..., object] | None = None) -> None:
+    def __init__(self, setup: VehicleSetup, *, augment: bool = True) -> None:
         if setup.law not in LAW_FACTORIES:
             raise SetupError(
                 f"control law {setup.law!r} is not available in this build (available: "
@@ -153,10 +135,6 @@ class FlightCore:
         self._params_version = self.params.version
         self.dt_us = setup.dt_us
         self.dt = self.dt_us * 1e-6
-        self._frame = frame_type or ActuatorOutput
-        # a NamedTuple record (t_us, controls, mode, flags) is built with tuple.__new__ on the
-        # armed path: the same record without the Python-level __new__ call
-        self._frame_tuple = isinstance(self._frame, type) and issubclass(self._frame, tuple)
         self.geometry = rotor_geometry(setup.geometry, d.arm_length_m)
         self.alloc = Allocator.from_design(d, self.geometry)
         self.esc = EscMap(d)
@@ -396,7 +374,7 @@ class FlightCore:
         if not self.armed or not self._est_ok:
             self._log = self._idle_row(t)
             mode = MODE_FLAG_CUSTOM_MODE_ENABLED
-            return self._frame(t, _ZEROS16, mode, ACTUATOR_FLAG_LOCKSTEP)
+            return ActuatorFrame(t, _ZEROS16, mode, ACTUATOR_FLAG_LOCKSTEP)
         if not self._flying:
             self._start_flight(t)
         return self._fly(t)
@@ -562,9 +540,8 @@ class FlightCore:
         self._log = self._row(t, mission_t, cmd_q, cmd_w, q_r, u, tau_b, tau_c, res, ach)
         controls = u + _ZEROS12
         mode = MODE_FLAG_CUSTOM_MODE_ENABLED | MODE_FLAG_SAFETY_ARMED
-        if self._frame_tuple:
-            return tuple.__new__(self._frame, (t, controls, mode, ACTUATOR_FLAG_LOCKSTEP))
-        return self._frame(t, controls, mode, ACTUATOR_FLAG_LOCKSTEP)
+        # tuple.__new__: the same NamedTuple without its Python-level __new__ (half the cost)
+        return tuple.__new__(ActuatorFrame, (t, controls, mode, ACTUATOR_FLAG_LOCKSTEP))
 
     # -- logs ----------------------------------------------------------------------------
     def _row(self, t, mission_t, cmd_q, cmd_w, q_r, u, tau_b, tau_c, res, ach) -> tuple:

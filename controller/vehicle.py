@@ -106,7 +106,7 @@ class Vehicle:
         self.duration_us = None if duration_s is None else round(duration_s * 1e6)
         self.out = out if out is not None else sys.stderr
         self.setup = setup
-        self.core = FlightCore(setup, frame_type=ActuatorFrame)
+        self.core = FlightCore(setup)
         self.link_timeout_s = link_timeout_s
         self._stop = False
         self.link: MavLink | None = None

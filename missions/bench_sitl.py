@@ -109,13 +109,12 @@ def _fly_two_processes(mission_path: Path, folder: Path, realtime: bool, timeout
 
 def _fly_memory(text: str) -> float:
     from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
-    from hil_bridge.records import ActuatorFrame
     from hil_bridge.ticklog import TickLog
     from missions.mission_file import parse_mission
     from plant.simulator_link import run_memory
 
     mission = parse_mission(text, source="bench.toml")
-    core = FlightCore(mission.vehicle_setup(), frame_type=ActuatorFrame)
+    core = FlightCore(mission.vehicle_setup())
     core.arm()
     step, set_gps, log_row = core.step, core.set_gps, core.log_row
     with tempfile.TemporaryDirectory() as tmp:

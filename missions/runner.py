@@ -119,11 +119,10 @@ def _say(options: RunOptions, text: str) -> None:
 # -- in memory ----------------------------------------------------------------------------
 def _fly_in_memory(mission: Mission, out: Path, options: RunOptions) -> dict[str, Any]:
     from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
-    from hil_bridge.records import ActuatorFrame
     from hil_bridge.ticklog import TickLog
     from plant.simulator_link import run_memory
 
-    core = FlightCore(mission.vehicle_setup(), frame_type=ActuatorFrame)
+    core = FlightCore(mission.vehicle_setup())
     result = core.arm()
     if not result.accepted:
         raise RunError(f"{mission.name}: the flight core refused to arm: {result.reason}")

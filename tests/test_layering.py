@@ -2,8 +2,9 @@
 
 GIVEN every module of controller/ and plant/ that is not process glue
 WHEN its imports are read (module level and inside functions)
-THEN none of them is an I/O, wall-clock or physics-engine module, and the controller never
-imports the plant (its design values are its own copy).
+THEN none of them is an I/O, wall-clock or physics-engine module (the HIL link's typed records,
+pure data, excepted), and the controller never imports the plant (its design values are its own
+copy).
 """
 
 from __future__ import annotations
@@ -27,13 +28,19 @@ GLUE = {
 }
 
 
-def _imports(path: Path) -> set[str]:
+# Pure data shared by both ends of the HIL link: the one bridge module pure code may import.
+PURE_ALLOWED = {"hil_bridge.records"}
+
+
+def _imports(path: Path, *, allowed: set[str] = frozenset()) -> set[str]:
+    """Top-level names of the modules ``path`` imports (modules in ``allowed`` left out)."""
     tree = ast.parse(path.read_text(), filename=str(path))
     names: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            names.update(a.name.split(".")[0] for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.update(a.name.split(".")[0] for a in node.names if a.name not in allowed)
+        elif (isinstance(node, ast.ImportFrom) and node.module and node.level == 0
+              and node.module not in allowed):
             names.add(node.module.split(".")[0])
     return names
 
@@ -53,7 +60,7 @@ def _pure_modules(package: str) -> list[Path]:
     ids=lambda p: p.relative_to(ROOT).as_posix(),
 )
 def test_algorithm_module_does_no_io(path: Path) -> None:
-    bad = _imports(path) & IO_MODULES
+    bad = _imports(path, allowed=PURE_ALLOWED) & IO_MODULES
     assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}: move that to process glue"
 
 

@@ -20,7 +20,6 @@ import numpy as np
 from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
 from controller.setup import VehicleSetup
 from hil_bridge import ControllerEnd, MavLink, SimulatorEnd, memory_pair
-from hil_bridge.records import ActuatorFrame
 from plant.simulator import PLANT_LOG_COLUMNS, Simulator
 
 
@@ -52,7 +51,7 @@ def fly(plant_setup, vehicle_setup: VehicleSetup, *, truth_interval_us: int | No
     sim_end = SimulatorEnd(sim_link, policy="strict")
     ctl = ControllerEnd(veh_link, heartbeat=None)
     if core is None:
-        core = FlightCore(vehicle_setup, augment=augment, frame_type=ActuatorFrame)
+        core = FlightCore(vehicle_setup, augment=augment)
     core.arm()
     plant_rows: list[tuple] = []
     veh_rows: list[tuple] = []

@@ -42,13 +42,10 @@ def _filter(**gains) -> est.ComplementaryFilter:
     return est.ComplementaryFilter(est.EstimatorGains(**base), G, DT)
 
 
-def test_field_bits_agree_with_the_bridge():
-    # GIVEN the estimator's copies of the HIL_SENSOR bits  THEN they equal hil_bridge's
-    assert est.FIELDS_ACCEL == records.FIELDS_ACCEL
-    assert est.FIELDS_GYRO == records.FIELDS_GYRO
-    assert est.FIELDS_MAG == records.FIELDS_MAG
-    assert est.FIELDS_ABS_PRESSURE & records.FIELDS_BARO
-    assert est.FIELDS_RESET == records.FIELDS_RESET
+def test_the_pressure_bit_is_the_abs_pressure_bit_of_the_baro_group():
+    # GIVEN the estimator's pressure bit THEN it is one bit, inside HIL_SENSOR's baro group
+    assert est.FIELDS_ABS_PRESSURE & records.FIELDS_BARO == est.FIELDS_ABS_PRESSURE
+    assert bin(est.FIELDS_ABS_PRESSURE).count("1") == 1
 
 
 def test_isa_altitude_matches_the_plant_barometer():

@@ -30,7 +30,7 @@ def _hover_frame(k: int, q=quat.IDENTITY, h: float = 1.5, gyro=(0.0, 0.0, 0.0)):
 
 
 def _core(**kw) -> FlightCore:
-    return FlightCore(VehicleSetup(**kw), frame_type=ActuatorFrame)
+    return FlightCore(VehicleSetup(**kw))
 
 
 def _ref_euler_deg(row: dict) -> tuple[float, float, float]:
@@ -47,12 +47,11 @@ def test_the_log_row_holds_attitudes_as_quaternions_only():
     assert not [c for c in VEHICLE_LOG_COLUMNS if c.endswith("_deg")]
 
 
-def test_actuator_bits_agree_with_the_bridge():
-    # GIVEN the core's copies of the HIL_ACTUATOR_CONTROLS bits  THEN they equal the bridge's
-    assert fc.MODE_FLAG_SAFETY_ARMED == records.MODE_FLAG_SAFETY_ARMED
-    assert fc.ACTUATOR_FLAG_LOCKSTEP == records.ACTUATOR_FLAG_LOCKSTEP
-    assert fc.N_CONTROLS == records.N_CONTROLS
-    assert fc.ActuatorOutput._fields == ActuatorFrame._fields
+def test_the_core_answers_with_the_links_actuator_record():
+    # GIVEN an armed core WHEN it answers a tick THEN with hil_bridge.records.ActuatorFrame
+    core = _core()
+    core.arm()
+    assert type(core.step(_hover_frame(0))) is ActuatorFrame
 
 
 def test_disarmed_answers_all_zero_controls_without_the_armed_bit():
@@ -211,7 +210,6 @@ def test_adaptation_switch_is_refused_without_the_augmentation():
 
 def test_unavailable_law_is_refused_at_construction(monkeypatch):
     # GIVEN a build without the Lee law WHEN a setup asks for it THEN refused, naming it
-    import controller.flight_core as fc
 
     monkeypatch.delitem(fc.LAW_FACTORIES, "lee")
     with pytest.raises(ValueError, match="not available"):

@@ -30,7 +30,6 @@ from controller.flight_core import FlightCore
 from controller.ground_link_telemetry import euler_zyx
 from controller.setup import VehicleSetup
 from controller.vehicle_api import MODE_HOLD
-from hil_bridge.records import ActuatorFrame
 from plant.setup import PlantSetup
 from plant.simulator import Simulator
 
@@ -43,7 +42,7 @@ class Flight:
 
     def __init__(self) -> None:
         self.sim = Simulator(PlantSetup(seed=11, start="hover", start_height_m=1.5))
-        self.core = FlightCore(VehicleSetup(), frame_type=ActuatorFrame)
+        self.core = FlightCore(VehicleSetup())
 
     def tick(self, _dt_s: float) -> None:
         sensor, gps, truth = self.sim.frames()

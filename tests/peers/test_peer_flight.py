@@ -24,7 +24,6 @@ from controller.law_px4 import PX4_PARAM_SPECS, Px4Cascade, Px4Gains, px4_gains
 from controller.param_table import MAX_NAME_LEN, ParamTable
 from controller.parameters import PARAM_SPECS
 from controller.setup import LAWS, VehicleSetup
-from hil_bridge.records import ActuatorFrame
 from plant.events import AttachPayload
 from plant.setup import PlantSetup
 
@@ -47,7 +46,7 @@ def _core(vs: VehicleSetup) -> flight_core.FlightCore:
     with pytest.MonkeyPatch.context() as mp:
         mp.setitem(flight_core.LAW_FACTORIES, "px4", _px4_law)
         mp.setitem(flight_core.LAW_FACTORIES, "lee", _lee_law)
-        core = flight_core.FlightCore(vs, frame_type=ActuatorFrame)
+        core = flight_core.FlightCore(vs)
     feedback = getattr(core.law, "saturation_feedback", None)
     if feedback is not None:
         allocate = core.alloc.allocate
