@@ -244,7 +244,9 @@ def comparison_plot(out: Path, scenario: Scenario) -> Path:
         if not ref_drawn:
             axes[0].plot(t, tel.column("ref_roll_deg"), color="0.6", lw=1.0, label="reference")
             ref_drawn = True
-        axes[0].plot(t, tel.column("true_roll_deg"), color=colors[label], lw=1.0, label=label)
+        style = "--" if label == "lee" else "-"  # lee flies like paper-baseline: dashed on top
+        axes[0].plot(t, tel.column("true_roll_deg"), color=colors[label], lw=1.0, ls=style,
+                     label=label)
         axes[1].plot(t, angle_between_deg(tel.quat("true_"), tel.quat("cmd_")),
                      color=colors[label], lw=1.0, label=label)
         axes[2].plot(t, tilt_error_deg(tel), color=colors[label], lw=1.0, label=label)
