@@ -311,7 +311,7 @@ def pingpong_figures(kind: str, ticks: int, rounds: int, spin_s: float = 0.0) ->
         pp.close()
 
 
-def _cpus() -> list[int]:
+def usable_cpus() -> list[int]:
     try:
         return sorted(os.sched_getaffinity(0))
     except (AttributeError, OSError):  # pragma: no cover - platforms without affinity
@@ -332,7 +332,7 @@ def run(quick: bool = False) -> dict[str, float]:
     figures = codec_figures(n)
     figures["bridge_memory_us"] = memory_exchange_us(n)
     ticks, rounds = (1000, 3) if quick else (4000, 7)
-    cpus = _cpus()
+    cpus = usable_cpus()
     same = (cpus[0], cpus[0]) if cpus else (None, None)
     for kind in ("udp", "tcp"):
         figures.update(two_process_figures(kind, ticks, rounds, same))

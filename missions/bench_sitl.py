@@ -4,13 +4,16 @@ flight in memory, real-time pacing, and the memory of each process.
 * ``sitl_udp_us`` / ``sitl_udp_rtf``: the plant and the vehicle as two processes, lockstep at
   1 kHz over UDP, the complete controller (filter, generator, baseline + MRAC, allocation, PCH,
   height hold, sequencer) flying roll pulses for ``flight_s``; µs per tick from the plant's own
-  wall clock (boot excluded). ``sitl_udp_ratio`` divides it by ``pingpong_udp_unpinned_us``,
+  wall clock (boot excluded). ``sitl_udp_ratio`` divides it by ``pingpong_udp_two_cpu_us``,
   a bare UDP ping-pong of the same frame sizes (74 bytes down, 93 up) between two processes,
-  measured in this run and, like the SITL pair, placed by the OS scheduler; its ends sleep in
-  every read, so each round trip pays two wake-ups, which the SITL processes avoid by
-  spinning (``--spin-us``). ``pingpong_udp_spin_us`` is the same ping-pong with both ends
-  spinning as the SITL does (the transport's floor for it) and ``sitl_udp_spin_ratio`` the
-  SITL against that.
+  measured in this run and placed as the SITL pair runs: one process on each CPU (the two
+  SITL processes spin in lockstep, so each holds a CPU of its own). Its ends sleep in every
+  read, so each round trip pays two cross-CPU wake-ups, which the SITL processes avoid by
+  spinning (``--spin-us``). ``pingpong_udp_unpinned_us`` is the same ping-pong placed by the
+  OS scheduler (``sitl_udp_unpinned_ratio``): it swings from 38 to 124 µs with the placement
+  (same CPU or not), which is why it is not the headline reference. ``pingpong_udp_spin_us``
+  is the ping-pong with both ends spinning as the SITL does (the transport's floor for it)
+  and ``sitl_udp_spin_ratio`` the SITL against that.
 * ``sitl_memory_rtf``: the same flight, plant and flight core in this process over the
   in-memory link (the same MAVLink bytes).
 * ``realtime_*``: the plant pacing itself on the wall clock at 1 kHz for ``realtime_s``
@@ -135,16 +138,20 @@ def _fly_memory(text: str) -> float:
 
 
 def run(quick: bool = False) -> dict[str, float]:
-    from hil_bridge.bench import pingpong_figures, two_process_figures
+    from hil_bridge.bench import pingpong_figures, two_process_figures, usable_cpus
     from hil_bridge.sockets import LOCKSTEP_SPIN_S
 
     flight_s = 10.0 if quick else 60.0
     realtime_s = 5.0 if quick else 20.0
     figures: dict[str, float] = {}
-    pp = two_process_figures("udp", 2000 if quick else 5000, 3 if quick else 5, (None, None))
+    ticks, rounds = (2000, 3) if quick else (5000, 5)
+    cpus = usable_cpus()
+    two_cpus = (cpus[0], cpus[1]) if len(cpus) >= 2 else (None, None)
+    pp = two_process_figures("udp", ticks, rounds, two_cpus)
+    figures["pingpong_udp_two_cpu_us"] = pp["pingpong_udp_us"]
+    pp = two_process_figures("udp", ticks, rounds, (None, None))
     figures["pingpong_udp_unpinned_us"] = pp["pingpong_udp_us"]
-    figures["pingpong_udp_spin_us"] = pingpong_figures("udp", 2000 if quick else 5000,
-                                                       3 if quick else 5, LOCKSTEP_SPIN_S)
+    figures["pingpong_udp_spin_us"] = pingpong_figures("udp", ticks, rounds, LOCKSTEP_SPIN_S)
     with tempfile.TemporaryDirectory(prefix="quadhil-bench-") as tmp:
         folder = Path(tmp)
         lockstep = folder / "lockstep.toml"
@@ -153,7 +160,8 @@ def run(quick: bool = False) -> dict[str, float]:
         tick_us = s["wall_time_s"] / s["ticks"] * 1e6
         figures["sitl_udp_us"] = tick_us
         figures["sitl_udp_rtf"] = s["real_time_factor"]
-        figures["sitl_udp_ratio"] = tick_us / figures["pingpong_udp_unpinned_us"]
+        figures["sitl_udp_ratio"] = tick_us / figures["pingpong_udp_two_cpu_us"]
+        figures["sitl_udp_unpinned_ratio"] = tick_us / figures["pingpong_udp_unpinned_us"]
         figures["sitl_udp_spin_ratio"] = tick_us / figures["pingpong_udp_spin_us"]
         figures["sitl_udp_rtt_p50_us"] = s["counters"]["latency_p50_us"]
         figures["sitl_udp_rtt_p99_us"] = s["counters"]["latency_p99_us"]
