@@ -122,7 +122,7 @@ PlantEvent = AttachPayload | DetachPayload | Disturbance | MotorEfficiency
 def check_sequence(events: tuple[PlantEvent, ...]) -> tuple[PlantEvent, ...]:
     """Events in time order (stable), each detach preceded by an attach still in place."""
     for ev in events:
-        if not isinstance(ev, AttachPayload | DetachPayload | Disturbance | MotorEfficiency):
+        if not isinstance(ev, PlantEvent):
             raise PlantEventError(f"not a plant event: {ev!r}")
     ordered = tuple(sorted(events, key=lambda e: e.t_us))
     attached = 0

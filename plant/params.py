@@ -180,14 +180,7 @@ class VehicleParams:
         cls, mapping: Mapping[str, Any], source: str = "[vehicle]"
     ) -> VehicleParams:
         """Defaults overridden by a mission's ``[vehicle]`` table; errors name source and key."""
-        if not isinstance(mapping, Mapping):
-            raise ParamError(f"{source}: expected a table of parameters, got {mapping!r}")
-        _reject_unknown(cls, mapping, source)
-        obj = object.__new__(cls)
-        for f in fields(cls):
-            object.__setattr__(obj, f.name, mapping.get(f.name, f.default))
-        obj._check(source)
-        return obj
+        return _from_mapping(cls, mapping, source)
 
     # -- derived quantities ------------------------------------------------------------------
     def inertia_tensor_B(self) -> tuple[Vec3, Vec3, Vec3]:
@@ -218,13 +211,22 @@ class VehicleParams:
         return self.command_for_speed(self.hover_rotor_speed_rad_s(extra_mass_kg))
 
 
-def _reject_unknown(cls: type, mapping: Mapping[str, Any], source: str) -> None:
+def _from_mapping(cls: type, mapping: Mapping[str, Any], source: str) -> Any:
+    """``cls`` (a params dataclass) from its defaults overridden by ``mapping``, checked once
+    with ``source`` in its errors (``__post_init__`` would name the class instead)."""
+    if not isinstance(mapping, Mapping):
+        raise ParamError(f"{source}: expected a table of parameters, got {mapping!r}")
     names = [f.name for f in fields(cls)]
     for key in mapping:
         if key not in names:
             raise ParamError(
                 f"{source}: {key} = {mapping[key]!r}: unknown key; allowed: {', '.join(names)}"
             )
+    obj = object.__new__(cls)
+    for f in fields(cls):
+        object.__setattr__(obj, f.name, mapping.get(f.name, f.default))
+    obj._check(source)
+    return obj
 
 
 def _positive_definite(m: tuple[Vec3, Vec3, Vec3]) -> bool:
@@ -328,14 +330,7 @@ class SensorParams:
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any], source: str = "[sensors]") -> SensorParams:
         """Defaults overridden by a mission's ``[sensors]`` table; errors name source and key."""
-        if not isinstance(mapping, Mapping):
-            raise ParamError(f"{source}: expected a table of parameters, got {mapping!r}")
-        _reject_unknown(cls, mapping, source)
-        obj = object.__new__(cls)
-        for f in fields(cls):
-            object.__setattr__(obj, f.name, mapping.get(f.name, f.default))
-        obj._check(source)
-        return obj
+        return _from_mapping(cls, mapping, source)
 
 
 # --------------------------------------------------------------------------------------------

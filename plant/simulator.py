@@ -132,10 +132,14 @@ class Simulator:
         # stream schedules [µs]; intervals from the rates (None: off)
         self._mag_period = round(1e6 / s.mag_rate_hz)
         self._baro_period = round(1e6 / s.baro_rate_hz)
-        self._gps_period: int | None = round(1e6 / s.gps_rate_hz)
-        self._truth_period: int | None = (
-            round(1e6 / s.ground_truth_rate_hz) if s.ground_truth_rate_hz > 0 else None
-        )
+        self._default_period: dict[int, int | None] = {
+            MSG_ID_HIL_GPS: round(1e6 / s.gps_rate_hz),
+            MSG_ID_HIL_STATE_QUATERNION: (
+                round(1e6 / s.ground_truth_rate_hz) if s.ground_truth_rate_hz > 0 else None
+            ),
+        }
+        self._gps_period = self._default_period[MSG_ID_HIL_GPS]
+        self._truth_period = self._default_period[MSG_ID_HIL_STATE_QUATERNION]
         t0 = self.t_us  # every stream has its first sample on the first tick
         self._next_mag = self._next_baro = self._next_gps = self._next_truth = t0
         self._mag = (0.0, 0.0, 0.0)
@@ -188,15 +192,10 @@ class Simulator:
         """SET_MESSAGE_INTERVAL for HIL_STATE_QUATERNION (115) or HIL_GPS (113):
         ``interval_us`` > 0 sets it, 0 restores the default, −1 turns the stream off.
         Returns False for a message this plant does not stream."""
-        s = self.setup.sensors
-        if msg_id == MSG_ID_HIL_STATE_QUATERNION:
-            default = round(1e6 / s.ground_truth_rate_hz) if s.ground_truth_rate_hz > 0 else None
-        elif msg_id == MSG_ID_HIL_GPS:
-            default = round(1e6 / s.gps_rate_hz)
-        else:
+        if msg_id not in self._default_period:
             return False
         if interval_us == 0:
-            period = default
+            period = self._default_period[msg_id]
         elif interval_us < 0:
             period = None
         else:
@@ -316,21 +315,23 @@ class Simulator:
                 mp = add_point_mass(self._mass_stack[-1], ev.mass_kg, ev.position_B_m)
                 self._mass_stack.append(mp)
                 self._payload_stack.append(ev.mass_kg)
-                self._payload_kg = sum(self._payload_stack)
-                self.world.set_mass_properties(mp)
-                self._state = self.world.read()
+                self._mass_changed()
             elif isinstance(ev, DetachPayload):
                 self._mass_stack.pop()
                 self._payload_stack.pop()
-                self._payload_kg = sum(self._payload_stack)
-                self.world.set_mass_properties(self._mass_stack[-1])
-                self._state = self.world.read()
+                self._mass_changed()
             elif isinstance(ev, Disturbance):
                 if mission_t_us < ev.t_us + ev.duration_us:
                     self._disturbances.append(ev)
                     self._sum_disturbances()
             elif isinstance(ev, MotorEfficiency):
                 self.rotors.set_efficiency(ev.motor, ev.factor)
+
+    def _mass_changed(self) -> None:
+        """After a payload attach or detach: rebuild the body with the top of the stack."""
+        self._payload_kg = sum(self._payload_stack)
+        self.world.set_mass_properties(self._mass_stack[-1])
+        self._state = self.world.read()
 
     def _sum_disturbances(self) -> None:
         t = [0.0, 0.0, 0.0]

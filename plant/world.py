@@ -229,10 +229,6 @@ class World:
     def step(self) -> None:
         pb.stepSimulation(physicsClientId=self.client)
 
-    def com_position_N_m(self) -> Vec3:
-        """Centre of mass in NED as PyBullet holds it (after the last ``read``/reset)."""
-        return frames.ned_from_enu(self._pos_W)
-
     def follow_camera(self, p_N_m: Vec3) -> None:
         """GUI only: keep the camera on the vehicle."""
         if self.gui:

@@ -79,15 +79,26 @@ def _momentum_N(state: BodyState) -> np.ndarray:
     return np.array(frames.rotate(state.q_NB, (J[0] * w[0], J[1] * w[1], J[2] * w[2])))
 
 
+def _tumbled(seconds: float, **world_kwargs) -> list[BodyState]:
+    """``_tumble`` in a fresh ``_world`` (closed afterwards)."""
+    world = _world(**world_kwargs)
+    try:
+        return _tumble(world, seconds)
+    finally:
+        world.close()
+
+
+def _momentum_drift(states: list[BodyState]) -> float:
+    """Largest |L(t) − L(0)| / |L(0)| of the NED angular momentum over ``states``."""
+    l0 = _momentum_N(BodyState((0, 0, 0), (1.0, 0, 0, 0), (0, 0, 0), OMEGA0))
+    return max(np.linalg.norm(_momentum_N(s) - l0) for s in states) / np.linalg.norm(l0)
+
+
 def test_intermediate_axis_tumble_flips_and_matches_rk4():
     # GIVEN a torque-free body spinning near its intermediate axis WHEN PyBullet integrates
     # it for 2 s at 1 kHz THEN it flips (Dzhanibekov: ω_y reverses) and its attitude stays
     # within 0.5° of an independent RK4 integration of (10) and (7)
-    world = _world()
-    try:
-        states = _tumble(world, 2.0)
-    finally:
-        world.close()
+    states = _tumbled(2.0)
     ref = _rk4_reference(2.0)
     assert min(s.omega_B_rad_s[1] for s in states) < -0.9 * OMEGA0[1]
     assert min(r[5] for r in ref) < -0.9 * OMEGA0[1]
@@ -99,30 +110,16 @@ def test_intermediate_axis_tumble_flips_and_matches_rk4():
 def test_angular_momentum_is_conserved_over_10_s():
     # GIVEN the same tumble WHEN integrated for 10 s THEN the world-frame angular momentum
     # J ω rotated into NED drifts by less than 1 %
-    world = _world()
-    try:
-        states = _tumble(world, 10.0)
-    finally:
-        world.close()
-    l0 = _momentum_N(BodyState((0, 0, 0), (1.0, 0, 0, 0), (0, 0, 0), OMEGA0))
-    drift = max(np.linalg.norm(_momentum_N(s) - l0) for s in states) / np.linalg.norm(l0)
-    assert drift < 0.01
+    assert _momentum_drift(_tumbled(10.0)) < 0.01
 
 
 def test_pybullet_alone_integrates_the_gyroscopic_term_only_to_first_order():
     # GIVEN the same tumble WHEN PyBullet integrates it without our correction THEN its
     # momentum drifts several times more than with it (why plant.world corrects it)
-    worlds = [_world(gyroscopic_correction=False), _world()]
-    try:
-        drifts = []
-        for w in worlds:
-            states = _tumble(w, 10.0)
-            l0 = _momentum_N(BodyState((0, 0, 0), (1.0, 0, 0, 0), (0, 0, 0), OMEGA0))
-            drifts.append(max(np.linalg.norm(_momentum_N(s) - l0) for s in states)
-                          / np.linalg.norm(l0))
-    finally:
-        for w in worlds:
-            w.close()
+    drifts = [
+        _momentum_drift(_tumbled(10.0, gyroscopic_correction=False)),
+        _momentum_drift(_tumbled(10.0)),
+    ]
     assert drifts[0] > 3.0 * drifts[1]
 
 

@@ -56,6 +56,15 @@ def _fit_time_constant(t: np.ndarray, w: np.ndarray, w_final: float) -> float:
     return -1.0 / slope
 
 
+def _response(r: Rotors, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Times and speeds of rotor 1 over ``n`` steps."""
+    w = []
+    for _ in range(n):
+        r.step()
+        w.append(r.speeds_rad_s[0])
+    return DT * np.arange(1, n + 1), np.array(w)
+
+
 @pytest.mark.parametrize(("t_up", "t_down"), [(None, None), (0.0125, 0.025)])
 def test_step_response_is_first_order_with_the_configured_constants(t_up, t_down):
     # GIVEN rotors at idle WHEN u steps 0 -> 0.8 and back THEN the speed follows a first
@@ -65,25 +74,15 @@ def test_step_response_is_first_order_with_the_configured_constants(t_up, t_down
     r.set_speeds((100.0,) * 4)
     r.command((0.8,) * 4, armed=True)
     w_f = 738.0 * 0.8 + 100.0
-    n = int(3 * v.time_constant_up_s / DT)
-    up = []
-    for _ in range(n):
-        r.step()
-        up.append(r.speeds_rad_s[0])
-    t = DT * np.arange(1, n + 1)
-    assert _fit_time_constant(t, np.array(up), w_f) == pytest.approx(
+    t, up = _response(r, int(3 * v.time_constant_up_s / DT))
+    assert _fit_time_constant(t, up, w_f) == pytest.approx(
         v.time_constant_up_s, rel=0.02
     )
     start = r.speeds_rad_s[0]
     r.command((0.0,) * 4, armed=True)
-    n = int(3 * v.time_constant_down_s / DT)
-    down = []
-    for _ in range(n):
-        r.step()
-        down.append(r.speeds_rad_s[0])
-    t = DT * np.arange(1, n + 1)
+    t, down = _response(r, int(3 * v.time_constant_down_s / DT))
     assert down[0] < start
-    assert _fit_time_constant(t, np.array(down), 100.0) == pytest.approx(
+    assert _fit_time_constant(t, down, 100.0) == pytest.approx(
         v.time_constant_down_s, rel=0.02
     )
 
