@@ -22,13 +22,13 @@ import os
 import select
 import socket
 import statistics
-import subprocess
 import sys
 import time
 from collections.abc import Iterator
 
 from hil_bridge.link import MavLink
 from hil_bridge.lockstep import ControllerEnd, SimulatorEnd
+from hil_bridge.peer import peer_process
 from hil_bridge.records import ActuatorFrame, SensorFrame
 from hil_bridge.sockets import set_recv_timeout
 from hil_bridge.transport import open_transport
@@ -122,28 +122,6 @@ def memory_exchange_us(n: int) -> float:
                 raise RuntimeError(f"memory bench: no reply at tick {t}")
         best = min(best, (time.perf_counter() - t0) / n * 1e6)
     return best
-
-
-@contextlib.contextmanager
-def _peer(args: list[str], cpu: int | None = None) -> Iterator[subprocess.Popen]:
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hil_bridge.peer", *args],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-    )
-    try:
-        if cpu is not None:
-            os.sched_setaffinity(proc.pid, {cpu})
-        yield proc
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=3)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=3)
-        if proc.stderr is not None:
-            proc.stderr.close()
 
 
 @contextlib.contextmanager
@@ -266,10 +244,10 @@ def two_process_figures(
     try:
         with (
             _pinned(me),
-            _peer(["controller", "--url", f"{client}:127.0.0.1:{bridge.port}",
-                   "--idle-timeout-s", "10"], them),
-            _peer(["echo", "--url", f"{client}:127.0.0.1:{pp.port}", "--idle-timeout-s", "10",
-                   "--ticks", str(total)], them),
+            peer_process("controller", "--url", f"{client}:127.0.0.1:{bridge.port}",
+                         "--idle-timeout-s", "10", cpu=them),
+            peer_process("echo", "--url", f"{client}:127.0.0.1:{pp.port}", "--idle-timeout-s",
+                         "10", "--ticks", str(total), cpu=them),
         ):  # fmt: skip
             bridge.boot(timeout_s=15.0)
             pp.accept(timeout_s=15.0)
@@ -301,9 +279,9 @@ def pingpong_figures(kind: str, ticks: int, rounds: int, spin_s: float = 0.0) ->
     pp = _Pingpong(kind)
     client = "udpout" if kind == "udp" else "tcp"
     args = ["echo", "--url", f"{client}:127.0.0.1:{pp.port}", "--idle-timeout-s", "10",
-            "--ticks", str(ticks * (rounds + 1)), "--spin-us", str(spin_s * 1e6)]
+            "--ticks", str(ticks * (rounds + 1)), "--spin-us", str(spin_s * 1e6)]  # fmt: skip
     try:
-        with _peer(args):
+        with peer_process(*args):
             pp.accept(timeout_s=15.0)
             pp.block_us(ticks, spin_s)  # warm up
             return statistics.median(pp.block_us(ticks, spin_s) for _ in range(rounds))

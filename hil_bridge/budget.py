@@ -91,10 +91,6 @@ class SerialBudget:
         return self.utilization <= self.limit
 
     @property
-    def sensor_rate_hz(self) -> float:
-        return next(ln.rate_hz for ln in self.lines if ln.message == "HIL_SENSOR")
-
-    @property
     def highest_standard_rate_hz(self) -> int | None:
         return next((r for r in STANDARD_RATES_HZ if r <= self.max_sensor_rate_hz), None)
 

@@ -58,9 +58,6 @@ MSG_ID_HIL_ACTUATOR_CONTROLS = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS  # 9
 MSG_ID_HIL_SENSOR = mavlink.MAVLINK_MSG_ID_HIL_SENSOR  # 107
 MSG_ID_HIL_GPS = mavlink.MAVLINK_MSG_ID_HIL_GPS  # 113
 MSG_ID_HIL_STATE_QUATERNION = mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION  # 115
-HIL_MSG_IDS = frozenset(
-    (MSG_ID_HIL_ACTUATOR_CONTROLS, MSG_ID_HIL_SENSOR, MSG_ID_HIL_GPS, MSG_ID_HIL_STATE_QUATERNION)
-)
 
 STANDARD_GRAVITY_M_S2 = 9.80665  # mG <-> m/s² (PX4 CONSTANTS_ONE_G)
 
@@ -300,7 +297,7 @@ def _truth_record(t: tuple) -> GroundTruthFrame:
         (t[16] * g, t[17] * g, t[18] * g),  # accel_B_m_s2
         t[14] * 0.01,  # ind_airspeed_m_s
         t[15] * 0.01,  # true_airspeed_m_s
-    ))
+    ))  # fmt: skip
 
 
 def unpack_truth(p: bytes) -> GroundTruthFrame:

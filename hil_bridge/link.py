@@ -118,16 +118,7 @@ class MavLink:
     def send(self, item: Any) -> bool:
         """Frame and send one record or pymavlink message; False if the transport dropped it
         (counted in ``send_failures``). Bad records raise ``ValueError`` (``EncodeError``)."""
-        frame = self._encode(item)
-        c = self.counters
-        if self.transport.send(frame):
-            c.frames_out += 1
-            c.bytes_out += len(frame)
-            if self._tlog is not None:
-                self._tlog.write(frame)
-            return True
-        c.send_failures += 1
-        return False
+        return self.send_frame(self._encode(item))
 
     def send_many(self, items: Iterable[Any]) -> bool:
         """Send several items in one transport write (one datagram over UDP)."""
@@ -185,9 +176,10 @@ class MavLink:
             magic, ln, flags, _, seq, sysid, compid, mid, mid_hi = _HDR10.unpack_from(data)
             if magic == 0xFD and flags == 0 and ln + 12 == n and not mid_hi:
                 spec = _FASTX.get(mid)
-                if spec is not None and _crc(data[1 : n - 2] + spec[0]) == _U16.unpack_from(
-                    data, n - 2
-                )[0]:
+                if (
+                    spec is not None
+                    and _crc(data[1 : n - 2] + spec[0]) == _U16.unpack_from(data, n - 2)[0]
+                ):
                     if self._tlog is not None:
                         self._tlog.write(data)
                     peer = self.peer_system_id

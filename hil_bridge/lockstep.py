@@ -211,21 +211,24 @@ class SimulatorEnd:
 
     def wait_reply(self) -> ActuatorFrame:
         """The reply to the current tick, per policy (see the module docstring)."""
-        r = self.poll_reply(self.hold_timeout_s if self._lenient else self.reply_timeout_s)
+        waited = self.hold_timeout_s if self._lenient else self.reply_timeout_s
+        r = self.poll_reply(waited)
         if r is not None:
             return r
-        if self._lenient and self.last_command is not None:
-            self._c.missing_replies += 1
-            return self.last_command
         self._c.missing_replies += 1
-        waited = self.hold_timeout_s if self._lenient else self.reply_timeout_s
-        snap = self.link.counters.snapshot()
-        raise LockstepTimeout(
+        if self._lenient and self.last_command is not None:
+            return self.last_command
+        raise self._timeout(
             f"lockstep ({self.policy}): no HIL_ACTUATOR_CONTROLS answering tick {self.tick} "
             f"(time_usec {self.t_us}) within {waited} s"
             + (" and no earlier command to hold" if self._lenient else "")
-            + "\n"
-            + snap.format(self.link.transport.url),
+        )
+
+    def _timeout(self, message: str) -> LockstepTimeout:
+        """``LockstepTimeout`` at the current tick, the link counters appended."""
+        snap = self.link.counters.snapshot()
+        return LockstepTimeout(
+            message + "\n" + snap.format(self.link.transport.url),
             tick=self.tick,
             t_us=self.t_us,
             counters=snap,
@@ -278,14 +281,10 @@ class SimulatorEnd:
                         return r
             if _perf_ns() >= give_up:
                 self._c.missing_replies += 1
-                snap = self.link.counters.snapshot()
-                raise LockstepTimeout(
+                raise self._timeout(
                     f"lockstep boot ({self.policy}): no HIL_ACTUATOR_CONTROLS within "
                     f"{timeout_s} s ({self.boot_frames_sent} boot frames sent, tick {self.tick}, "
-                    f"time_usec {self.t_us})\n" + snap.format(self.link.transport.url),
-                    tick=self.tick,
-                    t_us=self.t_us,
-                    counters=snap,
+                    f"time_usec {self.t_us})"
                 )
             if self._lenient:
                 k += 1
@@ -423,8 +422,9 @@ class ControllerEnd:
                 self._sort(items)
             # what is left of the timeout for the general loop below
             if timeout_s > 0:
-                timeout_s = (max(0.0, timeout_s - (_perf_ns() - start) / 1e9) if link.had_data
-                             else 0.0)
+                timeout_s = (
+                    max(0.0, timeout_s - (_perf_ns() - start) / 1e9) if link.had_data else 0.0
+                )
         if not pending:
             link = self.link
             end = _perf_ns() + int(timeout_s * 1e9) if timeout_s > 0 else 0

@@ -14,19 +14,54 @@ polls for each request that long before sleeping in the read (as the lockstep pr
 
 Both stop after ``--ticks`` answers, after ``--idle-timeout-s`` without traffic once it
 has started, or after ``--start-timeout-s`` without a first message (exit status 3).
+``peer_process(*args)`` runs one as a child process (the tests, the benchmark).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import select
 import socket
+import subprocess
 import sys
 import time
+from collections.abc import Iterator
 
 from hil_bridge.sockets import set_recv_timeout
 from hil_bridge.transport import parse_url
+
+
+@contextlib.contextmanager
+def peer_process(
+    *args: str, capture: bool = False, cpu: int | None = None
+) -> Iterator[subprocess.Popen]:
+    """``python -m hil_bridge.peer ARGS`` as a child process, stopped (terminate, then kill)
+    when the block ends, whatever happens. capture : pipe its stdout (text: the JSON report)
+    instead of discarding it; stderr is always piped. cpu : pin it to this CPU."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hil_bridge.peer", *args],
+        stdout=subprocess.PIPE if capture else subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        if cpu is not None:
+            os.sched_setaffinity(proc.pid, {cpu})
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=3)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=3)
+        for stream in (proc.stdout, proc.stderr):
+            if stream is not None:
+                stream.close()
 
 
 def _controller(args: argparse.Namespace) -> int:
@@ -162,8 +197,12 @@ def build_parser() -> argparse.ArgumentParser:
         else:
             s.add_argument("--request-bytes", type=int, default=74)
             s.add_argument("--reply-bytes", type=int, default=93)
-            s.add_argument("--spin-us", type=float, default=0.0,
-                           help="poll for each request this long before sleeping (0: never)")
+            s.add_argument(
+                "--spin-us",
+                type=float,
+                default=0.0,
+                help="poll for each request this long before sleeping (0: never)",
+            )
     return p
 
 

@@ -70,10 +70,9 @@ def load_key(spec: bytes | str | os.PathLike) -> bytes:
             f"signing key file {path} must hold {KEY_LEN} raw bytes or {2 * KEY_LEN} hex digits "
             f"(it holds {len(raw)} bytes)"
         )
+    shown = f"{text[:20]!r}..." if len(text) > 20 else repr(text)
     raise ValueError(
-        f"signing key {text[:20]!r}... is neither {2 * KEY_LEN} hex digits nor an existing file"
-        if len(text) > 20
-        else f"signing key {text!r} is neither {2 * KEY_LEN} hex digits nor an existing file"
+        f"signing key {shown} is neither {2 * KEY_LEN} hex digits nor an existing file"
     )
 
 

@@ -36,6 +36,13 @@ _HAVE_POLL = hasattr(select, "poll")
 _perf_ns = time.perf_counter_ns
 
 
+def _rcvtimeo(timeout_s: float) -> bytes:
+    """``SO_RCVTIMEO`` value of ``timeout_s``; never all zero (that would mean no timeout)."""
+    sec = int(timeout_s)
+    usec = int((timeout_s - sec) * 1e6)
+    return _TIMEVAL.pack(sec, max(1, usec) if sec == 0 else usec)
+
+
 class TimedReader:
     """Reads of one blocking socket with per-call timeouts (see the module docstring)."""
 
@@ -69,9 +76,7 @@ class TimedReader:
         return self._spin_ns / 1e9
 
     def _set_rcvtimeo(self, timeout_s: float) -> None:
-        sec = int(timeout_s)
-        usec = max(1, int((timeout_s - sec) * 1e6)) if sec == 0 else int((timeout_s - sec) * 1e6)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, _TIMEVAL.pack(sec, usec))
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, _rcvtimeo(timeout_s))
         self._rcvtimeo = timeout_s
 
     def wait_readable(self, timeout_s: float) -> bool:
@@ -159,9 +164,7 @@ def set_recv_timeout(sock: socket.socket, timeout_s: float) -> None:
     (``TimeoutError``) where that option is not available."""
     if _HAVE_RCVTIMEO:
         sock.setblocking(True)
-        sec = int(timeout_s)
-        usec = max(1, int((timeout_s - sec) * 1e6)) if sec == 0 else int((timeout_s - sec) * 1e6)
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, _TIMEVAL.pack(sec, usec))
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, _rcvtimeo(timeout_s))
     else:
         sock.settimeout(timeout_s)
 

@@ -46,8 +46,6 @@ class TlogWriter:
         self._flush_frames = flush_frames
         self._interval_ns = int(flush_interval_s * 1e9)
         self._last_flush_ns = time.monotonic_ns()
-        self.frames_written = 0
-        self.bytes_written = 0
 
     def write(self, frame: bytes, t_unix_us: int | None = None) -> None:
         """Log one frame (time of send or receipt, µs since the Unix epoch; now by default)."""
@@ -71,15 +69,11 @@ class TlogWriter:
         self._last_flush_ns = time.monotonic_ns()
         if not self._parts:
             return
-        data = b"".join(self._parts)
-        n_frames = len(self._parts) // 2
+        view = memoryview(b"".join(self._parts))
         self._parts.clear()
-        view = memoryview(data)
         while view:
             written = os.write(self._fd, view)
             view = view[written:]
-        self.frames_written += n_frames
-        self.bytes_written += len(data)
 
     def close(self) -> None:
         if self._fd < 0:

@@ -39,7 +39,49 @@ def _tune(sock: socket.socket, send_timeout_s: float) -> None:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDTIMEO, _TIMEVAL.pack(sec, usec))
 
 
-class TcpServerTransport(TransportBase):
+class _TcpTransport(TransportBase):
+    """What both ends share: the one connection served, its reader and its loss."""
+
+    def __init__(self, url: str, send_timeout_s: float):
+        super().__init__(url)
+        self._send_timeout_s = send_timeout_s
+        self._conn: socket.socket | None = None
+        self._reader: TimedReader | None = None
+        self._spin_s = 0.0
+
+    def _serve(self, conn: socket.socket, addr: object) -> None:
+        _tune(conn, self._send_timeout_s)
+        self._conn = conn
+        self._reader = TimedReader(conn, self._spin_s)
+        self._peer_up(addr)
+
+    def _lose(self) -> None:
+        conn = self._conn
+        self._conn = None
+        self._reader = None
+        if conn is not None:
+            with contextlib.suppress(OSError):
+                conn.close()
+        self._peer_down()
+
+    def set_spin(self, spin_s: float) -> None:
+        """Poll for up to ``spin_s`` before sleeping in a wait (``hil_bridge.sockets``);
+        kept for every connection."""
+        if not spin_s >= 0.0:
+            raise ValueError(f"spin_s must be >= 0, got {spin_s!r}")
+        self._spin_s = spin_s
+        if self._reader is not None:
+            self._reader.set_spin(spin_s)
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            if self._conn is not None:
+                self._conn.close()
+                self._conn = None
+
+
+class TcpServerTransport(_TcpTransport):
     """``tcpin:HOST:PORT``. ``local_address`` is the bound (host, port) (port 0 = ephemeral).
 
     intruder_check_s : while a peer is served, how often pending connections are accepted
@@ -55,7 +97,7 @@ class TcpServerTransport(TransportBase):
         send_timeout_s: float = 1.0,
         intruder_check_s: float = 0.1,
     ):
-        super().__init__(url or f"tcpin:{host}:{port}")
+        super().__init__(url or f"tcpin:{host}:{port}", send_timeout_s)
         self._listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         try:
             self._listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -66,10 +108,6 @@ class TcpServerTransport(TransportBase):
             raise TransportError(f"{self.url}: cannot listen on TCP {host}:{port}: {exc}") from exc
         self._listener.setblocking(False)
         self.local_address = self._listener.getsockname()
-        self._conn: socket.socket | None = None
-        self._reader: TimedReader | None = None
-        self._spin_s = 0.0
-        self._send_timeout_s = send_timeout_s
         self._intruder_check_ns = int(intruder_check_s * 1e9)
         self._next_check_ns = 0
 
@@ -85,22 +123,10 @@ class TcpServerTransport(TransportBase):
             except OSError:
                 return
             if self._conn is None:
-                _tune(conn, self._send_timeout_s)
-                self._conn = conn
-                self._reader = TimedReader(conn, self._spin_s)
-                self._peer_up(addr)
+                self._serve(conn, addr)
             else:
                 self.foreign_peer += 1
                 conn.close()
-
-    def _lose(self) -> None:
-        conn = self._conn
-        self._conn = None
-        self._reader = None
-        if conn is not None:
-            with contextlib.suppress(OSError):
-                conn.close()
-        self._peer_down()
 
     def wait_for_peer(self, timeout_s: float) -> bool:
         """Block until a client is served (True) or ``timeout_s`` passes (False)."""
@@ -112,15 +138,6 @@ class TcpServerTransport(TransportBase):
             select.select((self._listener,), (), (), left)
             self._accept_pending()
         return True
-
-    def set_spin(self, spin_s: float) -> None:
-        """Poll for up to ``spin_s`` before sleeping in a wait (``hil_bridge.sockets``);
-        kept for every connection."""
-        if not spin_s >= 0.0:
-            raise ValueError(f"spin_s must be >= 0, got {spin_s!r}")
-        self._spin_s = spin_s
-        if self._reader is not None:
-            self._reader.set_spin(spin_s)
 
     # -- I/O
 
@@ -171,14 +188,11 @@ class TcpServerTransport(TransportBase):
 
     def close(self) -> None:
         if not self.closed:
-            self.closed = True
-            if self._conn is not None:
-                self._conn.close()
-                self._conn = None
+            super().close()
             self._listener.close()
 
 
-class TcpClientTransport(TransportBase):
+class TcpClientTransport(_TcpTransport):
     """``tcp:HOST:PORT``: dials now and then every ``retry_interval_s`` until connected."""
 
     def __init__(
@@ -192,17 +206,13 @@ class TcpClientTransport(TransportBase):
         send_timeout_s: float = 1.0,
         connect_timeout_s: float = 0.2,
     ):
-        super().__init__(url or f"tcp:{host}:{port}")
+        super().__init__(url or f"tcp:{host}:{port}", send_timeout_s)
         if not retry_interval_s > 0:
             raise ValueError(f"retry_interval_s must be > 0, got {retry_interval_s}")
         self._address = (host, port)
         self._retry_ns = int(retry_interval_s * 1e9)
         self._reconnect = reconnect
-        self._send_timeout_s = send_timeout_s
         self._connect_timeout_s = connect_timeout_s
-        self._conn: socket.socket | None = None
-        self._reader: TimedReader | None = None
-        self._spin_s = 0.0
         self._next_dial_ns = 0
         self._ever_connected = False
         self.dial_attempts = 0
@@ -223,30 +233,9 @@ class TcpClientTransport(TransportBase):
         except OSError:
             sock.close()
             return False
-        _tune(sock, self._send_timeout_s)
-        self._conn = sock
-        self._reader = TimedReader(sock, self._spin_s)
         self._ever_connected = True
-        self._peer_up(sock.getpeername())
+        self._serve(sock, sock.getpeername())
         return True
-
-    def _lose(self) -> None:
-        conn = self._conn
-        self._conn = None
-        self._reader = None
-        if conn is not None:
-            with contextlib.suppress(OSError):
-                conn.close()
-        self._peer_down()
-
-    def set_spin(self, spin_s: float) -> None:
-        """Poll for up to ``spin_s`` before sleeping in a wait (``hil_bridge.sockets``);
-        kept for every connection."""
-        if not spin_s >= 0.0:
-            raise ValueError(f"spin_s must be >= 0, got {spin_s!r}")
-        self._spin_s = spin_s
-        if self._reader is not None:
-            self._reader.set_spin(spin_s)
 
     def send(self, data: bytes) -> bool:
         if self.closed:
@@ -286,10 +275,3 @@ class TcpClientTransport(TransportBase):
             self._lose()
             return None
         return data
-
-    def close(self) -> None:
-        if not self.closed:
-            self.closed = True
-            if self._conn is not None:
-                self._conn.close()
-                self._conn = None

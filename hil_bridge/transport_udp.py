@@ -23,14 +23,48 @@ from hil_bridge.transport import TransportBase, TransportError
 _BUFSIZE = 65535
 
 
-class UdpServerTransport(TransportBase):
+class _UdpTransport(TransportBase):
+    """What both ends share: one datagram socket, bound (server) or connected (client)."""
+
+    is_datagram = True
+
+    def __init__(self, url: str, host: str, port: int, recv_buffer_bytes: int, *, server: bool):
+        super().__init__(url)
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, recv_buffer_bytes)
+            if server:
+                self._sock.bind((host, port))
+            else:
+                self._sock.connect((host, port))
+        except OSError as exc:
+            self._sock.close()
+            what = "bind" if server else "reach"
+            raise TransportError(f"{self.url}: cannot {what} UDP {host}:{port}: {exc}") from exc
+        self.local_address = self._sock.getsockname()
+        self._reader = TimedReader(self._sock)
+        self._flags = send_flags()
+
+    def fileno(self) -> int:
+        """The socket's descriptor, for ``select``/``poll`` over several links."""
+        return self._sock.fileno()
+
+    def set_spin(self, spin_s: float) -> None:
+        """Poll for up to ``spin_s`` before sleeping in a wait (``hil_bridge.sockets``)."""
+        self._reader.set_spin(spin_s)
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self._sock.close()
+
+
+class UdpServerTransport(_UdpTransport):
     """``udpin:HOST:PORT``. ``local_address`` is the bound (host, port) (port 0 = ephemeral).
 
     peer_timeout_s : after this much silence from the peer another address may take over
         (counted as a peer loss then a new peer); None (default) keeps the first peer.
     """
-
-    is_datagram = True
 
     def __init__(
         self,
@@ -41,29 +75,11 @@ class UdpServerTransport(TransportBase):
         peer_timeout_s: float | None = None,
         recv_buffer_bytes: int = 1 << 20,
     ):
-        super().__init__(url or f"udpin:{host}:{port}")
         if peer_timeout_s is not None and not peer_timeout_s > 0:
             raise ValueError(f"peer_timeout_s must be > 0 or None, got {peer_timeout_s}")
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, recv_buffer_bytes)
-            self._sock.bind((host, port))
-        except OSError as exc:
-            self._sock.close()
-            raise TransportError(f"{self.url}: cannot bind UDP {host}:{port}: {exc}") from exc
-        self.local_address = self._sock.getsockname()
-        self._reader = TimedReader(self._sock)
-        self._flags = send_flags()
+        super().__init__(url or f"udpin:{host}:{port}", host, port, recv_buffer_bytes, server=True)
         self._peer_timeout_ns = None if peer_timeout_s is None else int(peer_timeout_s * 1e9)
         self._last_heard_ns = 0
-
-    def fileno(self) -> int:
-        """The socket's descriptor, for ``select``/``poll`` over several links."""
-        return self._sock.fileno()
-
-    def set_spin(self, spin_s: float) -> None:
-        """Poll for up to ``spin_s`` before sleeping in a wait (``hil_bridge.sockets``)."""
-        self._reader.set_spin(spin_s)
 
     def release_peer(self) -> None:
         """Forget the peer: the next address that sends becomes the peer."""
@@ -109,40 +125,17 @@ class UdpServerTransport(TransportBase):
         t = self._peer_timeout_ns
         return t is not None and time.monotonic_ns() - self._last_heard_ns > t
 
-    def close(self) -> None:
-        if not self.closed:
-            self.closed = True
-            self._sock.close()
 
-
-class UdpClientTransport(TransportBase):
+class UdpClientTransport(_UdpTransport):
     """``udpout:HOST:PORT``: the server is the peer from the start."""
-
-    is_datagram = True
 
     def __init__(
         self, host: str, port: int, *, url: str | None = None, recv_buffer_bytes: int = 1 << 20
     ):
-        super().__init__(url or f"udpout:{host}:{port}")
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, recv_buffer_bytes)
-            self._sock.connect((host, port))
-        except OSError as exc:
-            self._sock.close()
-            raise TransportError(f"{self.url}: cannot reach UDP {host}:{port}: {exc}") from exc
-        self.local_address = self._sock.getsockname()
-        self._reader = TimedReader(self._sock)
-        self._flags = send_flags()
+        super().__init__(
+            url or f"udpout:{host}:{port}", host, port, recv_buffer_bytes, server=False
+        )
         self._peer_up(self._sock.getpeername())
-
-    def fileno(self) -> int:
-        """The socket's descriptor, for ``select``/``poll`` over several links."""
-        return self._sock.fileno()
-
-    def set_spin(self, spin_s: float) -> None:
-        """Poll for up to ``spin_s`` before sleeping in a wait (``hil_bridge.sockets``)."""
-        self._reader.set_spin(spin_s)
 
     def send(self, data: bytes) -> bool:
         try:
@@ -161,8 +154,3 @@ class UdpClientTransport(TransportBase):
             if self.closed:
                 raise TransportError(f"{self.url}: recv after close") from None
             return None  # ECONNREFUSED: the server is not up (yet)
-
-    def close(self) -> None:
-        if not self.closed:
-            self.closed = True
-            self._sock.close()

@@ -5,9 +5,8 @@ from __future__ import annotations
 import contextlib
 import json
 import subprocess
-import sys
-from collections.abc import Iterator
 
+from hil_bridge.peer import peer_process as _peer_process
 from hil_bridge.records import ActuatorFrame, GpsFrame, GroundTruthFrame, SensorFrame
 
 CONTROLS = (0.25, 0.5, 0.75, 1.0) + (0.0,) * 12
@@ -56,28 +55,9 @@ def truth(t_us: int = 1000, **kw) -> GroundTruthFrame:
     return GroundTruthFrame(**base)
 
 
-@contextlib.contextmanager
-def peer_process(*args: str, timeout_s: float = 60.0) -> Iterator[subprocess.Popen]:
+def peer_process(*args: str) -> contextlib.AbstractContextManager[subprocess.Popen]:
     """``python -m hil_bridge.peer ARGS`` with stdout piped; always terminated then killed."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hil_bridge.peer", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        yield proc
-    finally:
-        if proc.poll() is None:
-            proc.terminate()
-            try:
-                proc.wait(timeout=3)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=3)
-        for stream in (proc.stdout, proc.stderr):
-            if stream is not None:
-                stream.close()
+    return _peer_process(*args, capture=True)
 
 
 def peer_report(proc: subprocess.Popen, timeout_s: float = 30.0) -> dict:

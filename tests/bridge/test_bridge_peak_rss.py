@@ -29,7 +29,10 @@ def test_a_child_reports_its_own_peak_not_its_parents():
     # WHEN it starts a small child that reports its own peak, and waits for it with wait4
     proc = subprocess.Popen(
         [sys.executable, "-c", "from hil_bridge.peak_rss import peak_rss_mb; print(peak_rss_mb())"],
-        stdout=subprocess.PIPE, cwd=ROOT, text=True)
+        stdout=subprocess.PIPE,
+        cwd=ROOT,
+        text=True,
+    )
     out = proc.stdout.read()
     _, _, usage = os.wait4(proc.pid, 0)
     proc.returncode = 0

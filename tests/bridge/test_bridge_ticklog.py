@@ -18,8 +18,11 @@ COLUMNS = ("t_us", "a", "b", "flag")
 
 def test_rows_come_back_exactly_from_the_csv(tmp_path):
     # GIVEN rows of ints, awkward floats, a NaN and a bool, logged and closed
-    rows = [(1000, 0.1, -1.0e-300, True), (2000, math.pi, math.nan, False),
-            (2**53, 1.0 / 3.0, 123456789.125, 1)]
+    rows = [
+        (1000, 0.1, -1.0e-300, True),
+        (2000, math.pi, math.nan, False),
+        (2**53, 1.0 / 3.0, 123456789.125, 1),
+    ]
     path = tmp_path / "log.csv"
     with TickLog(path, COLUMNS, flush_every=2) as log:
         for r in rows:
@@ -44,8 +47,11 @@ def test_a_killed_writer_leaves_the_rows_up_to_the_last_flush(tmp_path):
             log.append((k, k * 0.5))
         os.kill(os.getpid(), signal.SIGKILL)
     """)
-    proc = subprocess.run([sys.executable, "-c", code], timeout=30,
-                          cwd=os.path.dirname(os.path.dirname(os.path.dirname(__file__))))
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        timeout=30,
+        cwd=os.path.dirname(os.path.dirname(os.path.dirname(__file__))),
+    )
     assert proc.returncode == -9
     # THEN no CSV, but the binary reads back as the first 20 rows, exactly
     assert not path.exists()
@@ -56,15 +62,19 @@ def test_a_killed_writer_leaves_the_rows_up_to_the_last_flush(tmp_path):
 
 def test_a_row_of_the_wrong_length_is_refused_naming_the_counts(tmp_path):
     # GIVEN a log of 4 columns  WHEN a row of 3 values comes  THEN a clear error
-    with TickLog(tmp_path / "w.csv", COLUMNS) as log, pytest.raises(
-            ValueError, match="row of 3 values for 4 columns"):
+    with (
+        TickLog(tmp_path / "w.csv", COLUMNS) as log,
+        pytest.raises(ValueError, match="row of 3 values for 4 columns"),
+    ):
         log.append((1, 2.0, 3.0))
 
 
 def test_a_value_that_is_not_a_number_is_refused(tmp_path):
     # GIVEN a log  WHEN a row holds None  THEN a TypeError, nothing is replaced by zero
-    with TickLog(tmp_path / "n.csv", COLUMNS) as log, pytest.raises(TypeError,
-                                                                     match="not a number"):
+    with (
+        TickLog(tmp_path / "n.csv", COLUMNS) as log,
+        pytest.raises(TypeError, match="not a number"),
+    ):
         log.append((1, None, 3.0, 0))
 
 
