@@ -17,6 +17,9 @@ Simulator side (``SimulatorEnd``, the plant, clock master):
 * A missing reply: ``strict`` raises ``LockstepTimeout`` after ``reply_timeout_s`` naming
   the tick and the link counters; ``px4`` waits ``hold_timeout_s`` (10 ms, as Gazebo) then
   holds the last command (``missing_replies``), so a slow autopilot cannot deadlock it.
+* A peer that leaves (a connection closed or reset) ends the wait at once: ``poll_reply``
+  and ``wait_reply`` return None (``peer_lost``), with nothing held and nothing counted as
+  missing (``px4`` still holds its last command first).
 
 Vehicle side (``ControllerEnd``): ``poll`` returns each distinct sensor ``time_usec`` once,
 in order; a repeated one is counted (``duplicate_sensor``), an older one too
@@ -172,8 +175,8 @@ class SimulatorEnd:
 
     def poll_reply(self, timeout_s: float) -> ActuatorFrame | None:
         """The reply that answers the current tick, waiting at most ``timeout_s``; None if it
-        has not come (or was already returned). Everything already received is looked at,
-        even with ``timeout_s`` 0."""
+        has not come (or was already returned) or the peer is lost. Everything already
+        received is looked at, even with ``timeout_s`` 0."""
         link = self.link
         start = _perf_ns() if timeout_s > 0 else 0
         items = self._take(timeout_s) if self._backlog else link.recv(timeout_s)
@@ -202,22 +205,26 @@ class SimulatorEnd:
                     return None
                 wait = 0.0
             else:
-                if not end:
+                if not end or link.peer_lost:
                     return None
                 wait = (end - _perf_ns()) / 1e9
                 if wait <= 0:
                     return None
             items = self._take(wait) if self._backlog else link.recv(wait)
 
-    def wait_reply(self) -> ActuatorFrame:
-        """The reply to the current tick, per policy (see the module docstring)."""
+    def wait_reply(self) -> ActuatorFrame | None:
+        """The reply to the current tick, per policy (see the module docstring); None when
+        the peer is lost."""
         waited = self.hold_timeout_s if self._lenient else self.reply_timeout_s
         r = self.poll_reply(waited)
         if r is not None:
             return r
-        self._c.missing_replies += 1
         if self._lenient and self.last_command is not None:
+            self._c.missing_replies += 1
             return self.last_command
+        if self.link.peer_lost:
+            return None
+        self._c.missing_replies += 1
         raise self._timeout(
             f"lockstep ({self.policy}): no HIL_ACTUATOR_CONTROLS answering tick {self.tick} "
             f"(time_usec {self.t_us}) within {waited} s"

@@ -295,7 +295,6 @@ class PlantLoop:
         first = end.boot(self._boot_frames, rate_hz=sim.setup.rate_hz,
                          timeout_s=self.boot_timeout_s)
         self.apply(first)
-        strict = self.policy == "strict"
         while True:
             if sim.finished:
                 return "duration"
@@ -304,35 +303,12 @@ class PlantLoop:
             if end.peer_lost:
                 return "peer_lost"
             self.send()
-            act = self._wait_strict() if strict else end.wait_reply()
+            act = end.wait_reply()
             if act is None:
                 return "peer_lost"
             self.apply(act)
             if not self.ticks & 255:
                 self._progress()
-
-    def _wait_strict(self) -> ActuatorFrame | None:
-        """``SimulatorEnd.wait_reply`` for strict, in slices, so that a lost peer ends the
-        run at once instead of after the reply timeout (None: peer lost)."""
-        end = self.end
-        timeout = end.reply_timeout_s
-        give_up = time.perf_counter() + timeout
-        while True:
-            act = end.poll_reply(min(_SLICE_S, max(0.0, give_up - time.perf_counter())))
-            if act is not None:
-                return act
-            if end.peer_lost:
-                return None
-            if time.perf_counter() >= give_up:
-                c = self.link.counters
-                c.missing_replies += 1
-                snap = c.snapshot()
-                raise LockstepTimeout(
-                    f"lockstep (strict): no HIL_ACTUATOR_CONTROLS answering tick {end.tick} "
-                    f"(time_usec {end.t_us}) within {timeout} s\n"
-                    + snap.format(self.link.transport.url),
-                    tick=end.tick, t_us=end.t_us, counters=snap,
-                )
 
     def _run_realtime(self, max_ticks: int | None) -> str:
         """Wall-clock ticks through ``RealtimeSimulatorEnd``: each tick's frames go out at

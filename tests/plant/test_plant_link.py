@@ -155,6 +155,37 @@ def test_udp_server_flies_a_lockstep_mission():
     assert times == [1000 * (k + 1) for k in range(300)]
 
 
+@pytest.mark.parametrize("policy", ["strict", "px4"])
+def test_tcp_peer_that_leaves_mid_flight_ends_the_run_at_once(policy):
+    # GIVEN the plant serving tcpin with a 10 s reply timeout WHEN the vehicle answers 200
+    # ticks of a 5 s mission and then closes its connection THEN the run stops with
+    # PlantRunError naming the peer's departure (not a reply timeout), well before 10 s
+    from plant.simulator_link import PlantRunError
+
+    server = open_transport("tcpin:127.0.0.1:0")
+    port = server.local_address[1]
+    plant_link = MavLink(server, 1, 200)
+    vehicle_link = MavLink(open_transport(f"tcp:127.0.0.1:{port}"), 1, 1)
+    ctl = ControllerEnd(vehicle_link)
+    sim = Simulator(PlantSetup(duration_s=5.0))
+    loop = PlantLoop(sim, plant_link, policy=policy, reply_timeout_s=10.0, boot_timeout_s=10.0)
+    th, out = _serve_in_thread(loop)
+    try:
+        assert len(_answer(ctl, 200)) == 200
+        vehicle_link.close()
+        left = time.monotonic()
+        th.join(15.0)
+        took_s = time.monotonic() - left
+    finally:
+        vehicle_link.close()
+        th.join(15.0)
+        sim.close()
+        plant_link.close()
+    assert isinstance(out.get("error"), PlantRunError), out
+    assert "the HIL peer left" in str(out["error"])
+    assert took_s < 3.0
+
+
 def test_serial_device_flies_a_lockstep_mission():
     # GIVEN the plant opening a serial device (the slave of a pseudo-terminal) WHEN the
     # vehicle on the other end answers every frame THEN the mission flies to its end
