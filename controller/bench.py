@@ -91,15 +91,20 @@ def _law_numpy(j: np.ndarray, kq: float, kw: float, q, w, qc, wc, wcd):
     return np.cross(w, j * w) + j * nu
 
 
-def _time_law(n: int) -> tuple[float, float]:
-    law = PaperBaseline((6.5e-3, 6.5e-3, 1.2e-2), 300.0, 17.0)
+def _law_inputs() -> tuple:
+    """(q, ω, q_c, ω_c, ω̇_c) of the law timings: one tilted estimate, one command."""
     q = (0.98, 0.1, -0.15, 0.05)
     nq = math.sqrt(sum(x * x for x in q))
     q = tuple(x / nq for x in q)
     qc = (0.99, 0.12, -0.05, 0.0)
     nq = math.sqrt(sum(x * x for x in qc))
     qc = tuple(x / nq for x in qc)
-    w, wc, wcd = (0.5, -0.3, 0.1), (0.4, -0.2, 0.0), (3.0, 1.0, -0.5)
+    return q, (0.5, -0.3, 0.1), qc, (0.4, -0.2, 0.0), (3.0, 1.0, -0.5)
+
+
+def _time_law(n: int) -> tuple[float, float]:
+    law = PaperBaseline((6.5e-3, 6.5e-3, 1.2e-2), 300.0, 17.0)
+    q, w, qc, wc, wcd = _law_inputs()
     clock = time.perf_counter_ns
     a = []
     for _ in range(n):
@@ -117,18 +122,12 @@ def _time_law(n: int) -> tuple[float, float]:
 
 
 def _time_peer_laws(n: int) -> dict[str, float]:
-    """Median cost of one call of each peer law on the inputs of ``_time_law``."""
+    """Median cost of one call of each peer law on ``_law_inputs``."""
     from controller.law_lee import LeeGeometric
     from controller.law_px4 import Px4Cascade
     from controller.params import DesignParams, rotor_geometry
 
-    q = (0.98, 0.1, -0.15, 0.05)
-    nq = math.sqrt(sum(x * x for x in q))
-    q = tuple(x / nq for x in q)
-    qc = (0.99, 0.12, -0.05, 0.0)
-    nq = math.sqrt(sum(x * x for x in qc))
-    qc = tuple(x / nq for x in qc)
-    w, wc, wcd = (0.5, -0.3, 0.1), (0.4, -0.2, 0.0), (3.0, 1.0, -0.5)
+    q, w, qc, wc, wcd = _law_inputs()
     design = DesignParams()
     laws = {
         "controller_law_px4_us": Px4Cascade(design, rotor_geometry("paper", design.arm_length_m),

@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from controller.quat import from_euler_zyx
 from hil_bridge.records import FIELDS_ACCEL, FIELDS_MAG, FIELDS_RESET
 
 FIELDS_ABS_PRESSURE = 1 << 9  # the abs_pressure bit of the BARO group
@@ -112,7 +113,6 @@ class ComplementaryFilter:
         self.v_N: list[float] | None = None  # velocity state of the GPS aiding
         self.mode = "gyro"
         self._t_prev_us = 0
-        self._dt_last = self.dt
         self._acc_bias_up = 0.0
         self._baro_t_us = 0
         self._gyro_prev: tuple[float, float, float] | None = None
@@ -123,7 +123,6 @@ class ComplementaryFilter:
         self._gps_pending = None
         self._tilt_rate_N = (0.0, 0.0)  # GPS tilt correction being applied [rad/s, NED]
         self._tilt_rate_ticks = 0
-        self._gps_corr = (0.0, 0.0, 0.0)
 
     def set_gains(self, gains: EstimatorGains) -> None:
         self.gains = gains
@@ -148,11 +147,7 @@ class ComplementaryFilter:
             yaw = self._mag_yaw(roll, pitch, mag)
             self._yaw_from_mag = True
             self._fast_heading_ticks = round(FAST_HEADING_S / self.dt)
-        cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-        cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-        cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-        self.q = (cy * cp * cr + sy * sp * sr, cy * cp * sr - sy * sp * cr,
-                  cy * sp * cr + sy * cp * sr, sy * cp * cr - cy * sp * sr)
+        self.q = from_euler_zyx(roll, pitch, yaw)
         self.ready = True
 
     def _mag_yaw(self, roll: float, pitch: float, mag: tuple[float, float, float]) -> float:
@@ -189,7 +184,6 @@ class ComplementaryFilter:
             dt = 0.0  # the frame the filter aligned on: nothing to propagate yet
         else:
             dt = gap * 1e-6 if 0 < gap <= self._max_gap_us else self.dt
-        self._dt_last = dt
         g = self.g
         qw, qx, qy, qz = self.q
         ax, ay, az = accel
@@ -208,9 +202,9 @@ class ComplementaryFilter:
                 fx_ = rx - qw * tx + (qy * tz - qz * ty)
                 fy_ = ry - qw * ty + (qz * tx - qx * tz)
                 fz_ = 0.0 - qw * tz + (qx * ty - qy * tx)
-                self._gps_corr = (fx_, fy_, fz_)
+                gc = (fx_, fy_, fz_)
             else:
-                self._gps_corr = (0.0, 0.0, 0.0)
+                gc = (0.0, 0.0, 0.0)
         elif fields & FIELDS_ACCEL and gn.k_p > 0.0:
             # accelerometer: measured vs predicted "down", both in body
             an = math.sqrt(ax * ax + ay * ay + az * az)
@@ -263,8 +257,7 @@ class ComplementaryFilter:
         cx += fx
         cy += fy
         cz += fz
-        if gps_mode:
-            gc = self._gps_corr
+        if gps_mode:  # the GPS tilt correction gc of this tick (above)
             cx += gc[0]
             cy += gc[1]
             cz += gc[2]
@@ -310,7 +303,7 @@ class ComplementaryFilter:
         if self._gps_pending is not None:
             self._gps_epoch(self._gps_pending)
             self._gps_pending = None
-        self._height(sensor, fields, -(fnz + g))
+        self._height(sensor, fields, -(fnz + g), dt)
 
     def _gps_epoch(self, fix) -> None:
         """Velocity aiding at one GPS fix (see the module docstring)."""
@@ -373,8 +366,7 @@ class ComplementaryFilter:
             return
         self._mag_err = err
 
-    def _height(self, sensor, fields: int, a_up: float) -> None:
-        dt = self._dt_last
+    def _height(self, sensor, fields: int, a_up: float, dt: float) -> None:
         h = self.height_m
         if h is not None:
             v = self.vz_up_m_s

@@ -94,6 +94,15 @@ VEHICLE_LOG_COLUMNS: tuple[str, ...] = (
 of DESIGN §7 (``cmd_roll_deg`` ...) cost two conversions a tick and are derived after the
 flight from ``cmd_q*`` and ``ref_q*`` by ``missions.telemetry``."""
 
+# An idle (disarmed) row from cmd_qw to the gyro bias: NaN, but 0 for the motor commands and
+# the saturation flags; the estimate before it and the gyro bias after it are filled per tick.
+_IDLE_MIDDLE = tuple(
+    0.0 if c in ("u1", "u2", "u3", "u4") else 0 if c == "saturation" else math.nan
+    for c in VEHICLE_LOG_COLUMNS[
+        VEHICLE_LOG_COLUMNS.index("cmd_qw"):VEHICLE_LOG_COLUMNS.index("gyro_bias1_rad_s")
+    ]
+)
+
 LawFactory = Callable[["FlightCore"], AttitudeLaw]
 
 
@@ -146,13 +155,14 @@ class FlightCore:
         self.sequencer.load(setup.events)
         self.generator = TrajectoryGenerator(self.params.get("ATT_W0"), self.params.get("ATT_D"),
                                              self.dt, self._switch())
-        self.law: AttitudeLaw = LAW_FACTORIES[setup.law](self)
-        self._sat_feedback = getattr(self.law, "saturation_feedback", None)
-        self._set_landed = getattr(self.law, "set_landed", None)
+        self._bind_law(LAW_FACTORIES[setup.law](self))
         self.mrac = Mrac(d, self._mrac_gains(), self.dt) if self._augment else None
         self.height = HeightHold(d.mass_kg, d.gravity_m_s2, self._height_gains(), self.dt)
         self._hover_f = d.weight_N / 4.0
         self._f_total_max = 4.0 * d.thrust_max_N
+        self._theta_D = d.theta_D  # the log's stand-ins without MRAC (computed once)
+        self._lambda_D = d.lambda_D
+        self._gnd_alt = self.params.get("EST_GND_ALT")  # the truth height's reference
         # state
         self.armed = False
         self.mode: FlightMode = MODE_MISSION if setup.events else MODE_STABILIZED
@@ -185,6 +195,20 @@ class FlightCore:
             return HystereticSwitch(self.params.get("ATT_HYST_DLT"))
         return None
 
+    def _retuned_switch(self, switch: HystereticSwitch | None) -> HystereticSwitch | None:
+        """``switch`` while it matches ATT_HYST and ATT_HYST_DLT (its memory kept), else the
+        switch they ask for now."""
+        if (switch is not None and self.params.get("ATT_HYST")
+                and switch.delta == self.params.get("ATT_HYST_DLT")):
+            return switch
+        return self._switch()
+
+    def _bind_law(self, law: AttitudeLaw) -> None:
+        """Fly ``law``, with its optional hooks (PX4: saturation feedback, land detector)."""
+        self.law = law
+        self._sat_feedback = getattr(law, "saturation_feedback", None)
+        self._set_landed = getattr(law, "set_landed", None)
+
     def _estimator_gains(self) -> EstimatorGains:
         p = self.params.get
         return EstimatorGains(
@@ -216,19 +240,14 @@ class FlightCore:
         p = self.params
         self._params_version = p.version
         self.estimator.set_gains(self._estimator_gains())
+        self._gnd_alt = p.get("EST_GND_ALT")
         gen = self.generator
-        w0, dd = p.get("ATT_W0"), p.get("ATT_D")
-        gen.k_q, gen.k_w = 2.0 * w0 * w0, 2.0 * dd * w0
-        hyst = bool(p.get("ATT_HYST"))
-        if hyst != (gen.switch is not None) or (
-                hyst and gen.switch.delta != p.get("ATT_HYST_DLT")):
-            gen.switch = self._switch()
+        gen.set_gains(p.get("ATT_W0"), p.get("ATT_D"))
+        gen.switch = self._retuned_switch(gen.switch)
         law = self.law
         if isinstance(law, PaperBaseline):
             law.k_q, law.k_w = p.get("ATT_KQ"), p.get("ATT_KW")
-            if hyst != (law.switch is not None) or (
-                    hyst and law.switch.delta != p.get("ATT_HYST_DLT")):
-                law.switch = self._switch()
+            law.switch = self._retuned_switch(law.switch)
         elif hasattr(law, "update_gains"):
             try:
                 law.update_gains(p.get)  # retune in flight, integrators kept
@@ -236,9 +255,7 @@ class FlightCore:
                 self.counters["refused_gains"] += 1
                 self.gain_error = str(exc)  # the law keeps flying its previous gains
         else:
-            self.law = LAW_FACTORIES[self.setup.law](self)
-        self._sat_feedback = getattr(self.law, "saturation_feedback", None)
-        self._set_landed = getattr(self.law, "set_landed", None)
+            self._bind_law(LAW_FACTORIES[self.setup.law](self))
         if self.mrac is not None:
             self.mrac.set_gains(self._mrac_gains())
         self.height.gains = self._height_gains()
@@ -317,7 +334,7 @@ class FlightCore:
         mr = self.mrac
         zero = (0.0, 0.0, 0.0)
         f_cmd = self._log[self._i_thrust] if self._flying else 0.0
-        h = est.height_m if self.setup.estimator == "filter" else self._h_est
+        h = self._h_est
         return VehicleTelemetry(
             t_us=self.t_us,
             armed=self.armed,
@@ -338,7 +355,7 @@ class FlightCore:
             vz_up_m_s=self._vz_est if h is not None else None,
             adaptive=self.adaptive,
             theta_hat=tuple(mr.theta_hat) if mr else zero,
-            lambda_hat=mr.lambda_hat if mr else self.design.lambda_D,
+            lambda_hat=mr.lambda_hat if mr else self._lambda_D,
             tau_d_hat=tuple(mr.tau_d_hat) if mr else zero,
             landed=not self._flying or (h is not None and h < 0.1),
             mission_current=self.sequencer.current,
@@ -399,7 +416,7 @@ class FlightCore:
                     q = quat.integrate(q, w, lag)
                 self._q_est = quat.positive(q)
                 self._w_est = w
-                self._h_est = tr.alt_m - self.params.get("EST_GND_ALT")
+                self._h_est = tr.alt_m - self._gnd_alt
                 self._vz_est = -tr.vel_N_m_s[2]
                 self._est_ok = True
                 return
@@ -533,7 +550,7 @@ class FlightCore:
             else:
                 mr.idle(w, tau_star)
         if self._tg_hedge:
-            lam = mr.lambda_hat if mr is not None and adaptive else self.design.lambda_D
+            lam = mr.lambda_hat if mr is not None and adaptive else self._lambda_D
             self._hedge_B = (lam[0] * (tau_c[0] - ach[0]), lam[1] * (tau_c[1] - ach[1]),
                              lam[2] * (tau_c[2] - ach[2]))
         self._cmd_last = (cmd_q, cmd_w, q)  # the body-frame command rate, when asked for
@@ -549,7 +566,7 @@ class FlightCore:
         if mr is not None:
             th, lam, td, e = mr.theta_hat, mr.lambda_hat, mr.tau_d_hat, mr.e
         else:
-            th, lam, td, e = self.design.theta_D, self.design.lambda_D, (0.0,) * 3, (0.0,) * 3
+            th, lam, td, e = self._theta_D, self._lambda_D, (0.0,) * 3, (0.0,) * 3
         q, w = self._q_est, self._w_est
         seq = self.sequencer
         b = self.estimator.bias
@@ -564,17 +581,9 @@ class FlightCore:
         )
 
     def _idle_row(self, t: int) -> tuple:
-        q, w = self._q_est, self._w_est
-        nan = math.nan
-        b = self.estimator.bias
-        n = len(VEHICLE_LOG_COLUMNS)
-        head = (t, -1, 0, 1 if self.adaptive else 0, q[0], q[1], q[2], q[3], w[0], w[1], w[2])
-        tail = (b[0], b[1], b[2])
-        row = list(head) + [nan] * (n - len(head) - len(tail)) + list(tail)
-        i = VEHICLE_LOG_COLUMNS.index("u1")
-        row[i:i + 4] = [0.0, 0.0, 0.0, 0.0]
-        row[VEHICLE_LOG_COLUMNS.index("saturation")] = 0
-        return tuple(row)
+        q, w, b = self._q_est, self._w_est, self.estimator.bias
+        return (t, -1, 0, 1 if self.adaptive else 0, q[0], q[1], q[2], q[3], w[0], w[1], w[2],
+                *_IDLE_MIDDLE, b[0], b[1], b[2])
 
     def log_row(self) -> tuple:
         """One row of VEHICLE_LOG_COLUMNS for the last tick."""

@@ -17,11 +17,8 @@ from typing import NamedTuple
 
 from pymavlink.dialects.v20 import common as mav
 
-from controller.vehicle_api import (
-    MODE_MISSION,
-    Quat,
-    VehicleTelemetry,
-)
+from controller.quat import to_euler_zyx as euler_zyx  # ATTITUDE's angles
+from controller.vehicle_api import MODE_MISSION, VehicleTelemetry
 
 # --- stream ids (MAVLink message ids) ---------------------------------------------------
 HEARTBEAT = mav.MAVLINK_MSG_ID_HEARTBEAT  # 0
@@ -113,16 +110,6 @@ class Home(NamedTuple):
 
 # PX4 SITL's default home, also the plant's GPS origin (notes/hil_protocol.md §7).
 DEFAULT_HOME = Home(47.397742, 8.545594, 488.0)
-
-
-def euler_zyx(q: Quat) -> tuple[float, float, float]:
-    """ZYX (yaw-pitch-roll) Euler angles [rad] of a body->NED quaternion (w, x, y, z)."""
-    w, x, y, z = q
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    s = 2.0 * (w * y - z * x)
-    pitch = math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s)
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 def _ms(t_us: int) -> int:

@@ -78,11 +78,6 @@ def positive(q: Quat) -> Quat:
     return (-q[0], -q[1], -q[2], -q[3])
 
 
-def dot(a: Quat, b: Quat) -> float:
-    """Inner product in R⁴ (the paper's ⟨·,·⟩)."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
-
-
 # -- rotations ----------------------------------------------------------------------------
 def dcm(q: Quat) -> tuple[Vec3, Vec3, Vec3]:
     """Rotation matrix ρ(q) = I + 2q0[ε]× + 2[ε]×² (paper eq. 1), as three rows.
@@ -233,13 +228,6 @@ def to_euler_zyx(q: Quat) -> Vec3:
     pitch = math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s)
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return (roll, pitch, yaw)
-
-
-def yaw_only(q: Quat) -> Quat:
-    """The pure-yaw quaternion with the heading of ``q`` (level attitude, same ZYX yaw)."""
-    w, x, y, z = q
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
 
 
 def tilt_cos(q: Quat) -> float:

@@ -45,16 +45,20 @@ class TrajectoryGenerator:
 
     def __init__(self, omega0_rad_s: float, damping: float, dt_s: float,
                  switch: HystereticSwitch | None = None) -> None:
-        if not omega0_rad_s > 0.0 or not damping > 0.0:
-            raise ValueError(f"generator ω0 = {omega0_rad_s!r}, D = {damping!r}: both > 0")
+        self.set_gains(omega0_rad_s, damping)
         if not dt_s > 0.0:
             raise ValueError(f"tick dt_s = {dt_s!r} must be > 0")
-        self.k_q = 2.0 * omega0_rad_s * omega0_rad_s
-        self.k_w = 2.0 * damping * omega0_rad_s
         self.dt = dt_s
         self.switch = switch
         self.q_c: Quat = (1.0, 0.0, 0.0, 0.0)
         self.omega_c: Vec3 = (0.0, 0.0, 0.0)
+
+    def set_gains(self, omega0_rad_s: float, damping: float) -> None:
+        """The gains of (20), k_q = 2 ω0² and k_ω = 2 D ω0 (the state is kept)."""
+        if not omega0_rad_s > 0.0 or not damping > 0.0:
+            raise ValueError(f"generator ω0 = {omega0_rad_s!r}, D = {damping!r}: both > 0")
+        self.k_q = 2.0 * omega0_rad_s * omega0_rad_s
+        self.k_w = 2.0 * damping * omega0_rad_s
 
     def reset(self, q_c: Quat, omega_c_rad_s: Vec3 = (0.0, 0.0, 0.0)) -> None:
         """Start from the command ``q_c`` (e.g. the current estimate) at rate ``omega_c``."""

@@ -110,6 +110,19 @@ def test_log_and_exp_round_trip():
         )
 
 
+def test_full_quaternion_log_and_exp_are_the_vector_forms():
+    # GIVEN unit quaternions on the short-way hemisphere
+    for q in _random_quats(20):
+        qp = quat.positive(q)
+        # WHEN log (a pure quaternion) and exp are taken
+        lg = quat.log(qp)
+        # THEN log q = (0, log_v q), exp inverts it, and exp refuses a non-pure argument
+        assert lg[0] == 0.0 and lg[1:] == quat.log_v(qp)
+        assert _close(quat.exp(lg), qp, 1e-14)
+    with pytest.raises(quat.QuaternionError, match="non-pure"):
+        quat.exp((0.5, 0.1, 0.0, 0.0))
+
+
 def test_log_v_at_identity_is_zero():
     # GIVEN the identity and its antipode
     # WHEN log_v is taken  THEN it is exactly zero for both (paper §II-A: log ±q_id = 0)
