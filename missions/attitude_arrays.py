@@ -48,10 +48,3 @@ def euler_zyx_deg(q: np.ndarray) -> np.ndarray:
     pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
     yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return np.degrees(np.stack((roll, pitch, yaw), axis=-1))
-
-
-def tilt_deg(q: np.ndarray) -> np.ndarray:
-    """Angle between the body z axis and NED down [deg], row-wise (N, 4) -> (N,)."""
-    _w, x, y, _z = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
-    cos_tilt = 1.0 - 2.0 * (x * x + y * y)
-    return np.degrees(np.arccos(np.clip(cos_tilt, -1.0, 1.0)))

@@ -23,9 +23,7 @@ PARTS: tuple[tuple[str, str], ...] = (
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument(
-        "--quick", action="store_true", help="fewer repetitions (for a smoke test)"
-    )
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions (for a smoke test)")
     parser.add_argument(
         "--only",
         choices=[name for name, _ in PARTS],

@@ -48,14 +48,14 @@ def _mission_text(flight_s: float, *, realtime: bool = False) -> str:
     t = 1.0
     while t + 1.5 < flight_s:
         events.append(
-            f"[[event]]\nt_s = {t}\naction = \"roll_pulses\"\namplitude_deg = 20.0\n"
+            f'[[event]]\nt_s = {t}\naction = "roll_pulses"\namplitude_deg = 20.0\n'
             "width_s = 0.35\ncount = 2\ngap_s = 0.35\nalternate = true\n"
         )
         t += 3.0
     return (
-        f"[mission]\nname = \"bench\"\nduration_s = {flight_s}\nseed = 9\n"
-        f"mode = \"{'realtime' if realtime else 'lockstep'}\"\nlink = \"udp\"\n\n"
-        "[[event]]\nt_s = 0.5\naction = \"adaptation\"\nenabled = true\n\n" + "\n".join(events)
+        f'[mission]\nname = "bench"\nduration_s = {flight_s}\nseed = 9\n'
+        f'mode = "{"realtime" if realtime else "lockstep"}"\nlink = "udp"\n\n'
+        '[[event]]\nt_s = 0.5\naction = "adaptation"\nenabled = true\n\n' + "\n".join(events)
     )
 
 
@@ -65,39 +65,72 @@ def _wait_child(proc: subprocess.Popen, timeout_s: float) -> int:
         return proc.wait(timeout=timeout_s)
     except subprocess.TimeoutExpired:
         proc.kill()
-        raise RuntimeError(f"bench: {proc.args[3]} did not finish within {timeout_s:g} s"
-                           ) from None
+        raise RuntimeError(f"bench: {proc.args[3]} did not finish within {timeout_s:g} s") from None
 
 
-def _fly_two_processes(mission_path: Path, folder: Path, realtime: bool, timeout_s: float
-                       ) -> dict:
+def _fly_two_processes(mission_path: Path, folder: Path, realtime: bool, timeout_s: float) -> dict:
     port = free_port()
     cli = [sys.executable, "-m", "missions.cli"]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     vehicle = subprocess.Popen(
-        [*cli, "vehicle", "--hil", f"udpout:127.0.0.1:{port}", "--mission", str(mission_path),
-         "--arm", "--api", "none", "--max-wall-s", str(timeout_s),
-         "--log", str(folder / "vehicle.csv"),
-         "--summary-json", str(folder / "vehicle_summary.json")],
-        stdout=subprocess.DEVNULL, stderr=open(folder / "vehicle.log", "w"), env=env)  # noqa: SIM115
+        [
+            *cli,
+            "vehicle",
+            "--hil",
+            f"udpout:127.0.0.1:{port}",
+            "--mission",
+            str(mission_path),
+            "--arm",
+            "--api",
+            "none",
+            "--max-wall-s",
+            str(timeout_s),
+            "--log",
+            str(folder / "vehicle.csv"),
+            "--summary-json",
+            str(folder / "vehicle_summary.json"),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=open(folder / "vehicle.log", "w"),  # noqa: SIM115
+        env=env,
+    )
     plant = None
     try:
-        argv = [*cli, "plant", "--hil", f"udpin:127.0.0.1:{port}", "--mission",
-                str(mission_path), "--quiet", "--summary-json", str(folder / "summary.json"),
-                "--log", str(folder / "plant.csv"), "--tlog", str(folder / "flight.tlog")]
+        argv = [
+            *cli,
+            "plant",
+            "--hil",
+            f"udpin:127.0.0.1:{port}",
+            "--mission",
+            str(mission_path),
+            "--quiet",
+            "--summary-json",
+            str(folder / "summary.json"),
+            "--log",
+            str(folder / "plant.csv"),
+            "--tlog",
+            str(folder / "flight.tlog"),
+        ]
         if realtime:
             argv += ["--mode", "realtime"]
-        plant = subprocess.Popen(argv, stdout=subprocess.DEVNULL,
-                                 stderr=open(folder / "plant.log", "w"), env=env)  # noqa: SIM115
+        plant = subprocess.Popen(
+            argv,
+            stdout=subprocess.DEVNULL,
+            stderr=open(folder / "plant.log", "w"),  # noqa: SIM115
+            env=env,
+        )
         rc = _wait_child(plant, timeout_s)
         if rc != 0:
-            raise RuntimeError(f"bench: the plant exited with {rc}: "
-                               f"{(folder / 'plant.log').read_text()[-800:]}")
+            raise RuntimeError(
+                f"bench: the plant exited with {rc}: {(folder / 'plant.log').read_text()[-800:]}"
+            )
         vehicle.send_signal(signal.SIGTERM)
         rc = _wait_child(vehicle, 10.0)
         if rc != 0:
-            raise RuntimeError(f"bench: the vehicle exited with {rc}: "
-                               f"{(folder / 'vehicle.log').read_text()[-800:]}")
+            raise RuntimeError(
+                f"bench: the vehicle exited with {rc}: "
+                f"{(folder / 'vehicle.log').read_text()[-800:]}"
+            )
     finally:
         for p in (plant, vehicle):
             if p is not None and p.returncode is None:
@@ -111,30 +144,14 @@ def _fly_two_processes(mission_path: Path, folder: Path, realtime: bool, timeout
 
 
 def _fly_memory(text: str) -> float:
-    from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
-    from hil_bridge.ticklog import TickLog
+    """The runner's in-memory flight of the mission (its logs written); real-time factor."""
     from missions.mission_file import parse_mission
-    from plant.simulator_link import run_memory
+    from missions.runner import RunOptions, _fly_in_memory
 
     mission = parse_mission(text, source="bench.toml")
-    core = FlightCore(mission.vehicle_setup())
-    core.arm()
-    step, set_gps, log_row = core.step, core.set_gps, core.log_row
     with tempfile.TemporaryDirectory() as tmp:
-        vlog = TickLog(Path(tmp) / "vehicle.csv", VEHICLE_LOG_COLUMNS)
-        append = vlog.append
-
-        def answer(sensor, truth, gps):
-            if gps is not None:
-                set_gps(gps)
-            act = step(sensor, truth)
-            append(log_row())
-            return act
-
-        res = run_memory(mission.plant_setup(), answer, log_path=Path(tmp) / "plant.csv",
-                         tlog_path=Path(tmp) / "flight.tlog")
-        vlog.close()
-    return res.real_time_factor
+        flown = _fly_in_memory(mission, Path(tmp), RunOptions(out_dir=Path(tmp), progress=None))
+    return flown["real_time_factor"]
 
 
 def run(quick: bool = False) -> dict[str, float]:

@@ -40,8 +40,10 @@ def main(argv: list[str] | None = None) -> int:
     if not argv or argv[0] not in SUBCOMMANDS:
         if argv and argv[0] not in ("-h", "--help"):
             top.print_usage(sys.stderr)
-            print(f"quadhil: unknown command {argv[0]!r}; one of: {', '.join(SUBCOMMANDS)}",
-                  file=sys.stderr)
+            print(
+                f"quadhil: unknown command {argv[0]!r}; one of: {', '.join(SUBCOMMANDS)}",
+                file=sys.stderr,
+            )
             return 2
         top.print_help()
         return 0 if argv else 2

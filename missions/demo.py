@@ -14,13 +14,19 @@ from pathlib import Path
 from typing import Any
 
 from missions.metrics import summarize_steps
+from missions.mission_file import LINKS, MissionError, load_mission
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", default="runs", metavar="DIR",
-                        help="output folder; each flight goes to DIR/<mission name>")
-    parser.add_argument("--link", choices=("udp", "tcp", "serial", "memory"), default="udp",
-                        help="HIL link (default udp, as DESIGN §8 says)")
+    parser.add_argument(
+        "--out",
+        default="runs",
+        metavar="DIR",
+        help="output folder; each flight goes to DIR/<mission name>",
+    )
+    parser.add_argument(
+        "--link", choices=LINKS, default="udp", help="HIL link (default udp, as DESIGN §8 says)"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -70,43 +76,85 @@ def table_flight_test_1(metrics: dict[str, Any]) -> str:
         seg = _segments(m)
         if label == "truth":
             rows.append(("roll steps", *(str(steps[a]["steps"]) for a in both)))
-        rows.append((f"worst overshoot [%] ({label})",
-                     *(_f(steps[a]["overshoot_max_pct"], "{:.1f}") for a in both)))
-        rows.append((f"worst 90 % rise time [s] ({label})",
-                     *(_f(steps[a]["rise_time_max_s"], "{:.3f}") for a in both)))
-        rows.append((f"pulse error vs q_c, worst RMS / max [deg] ({label})",
-                     *(f"{_f(pulses[a][0])} / {_f(pulses[a][1])}" for a in both)))
-        rows.append((f"error vs q_c over the segment, RMS [deg] ({label})",
-                     *(_f(seg.get(a, {}).get("rms_vs_cmd_deg")) for a in both)))
-    return _render(rows) + ("\n* adaptive: from the second pulse after the switch-on (the "
-                            "first one teaches it the control effectiveness)")
+        rows.append(
+            (
+                f"worst overshoot [%] ({label})",
+                *(_f(steps[a]["overshoot_max_pct"], "{:.1f}") for a in both),
+            )
+        )
+        rows.append(
+            (
+                f"worst 90 % rise time [s] ({label})",
+                *(_f(steps[a]["rise_time_max_s"], "{:.3f}") for a in both),
+            )
+        )
+        rows.append(
+            (
+                f"pulse error vs q_c, worst RMS / max [deg] ({label})",
+                *(f"{_f(pulses[a][0])} / {_f(pulses[a][1])}" for a in both),
+            )
+        )
+        rows.append(
+            (
+                f"error vs q_c over the segment, RMS [deg] ({label})",
+                *(_f(seg.get(a, {}).get("rms_vs_cmd_deg")) for a in both),
+            )
+        )
+    return _render(rows) + (
+        "\n* adaptive: from the second pulse after the switch-on (the "
+        "first one teaches it the control effectiveness)"
+    )
 
 
 def table_flight_test_2(metrics: dict[str, Any]) -> str:
     rows = [("", "baseline", "adaptive")]
     for label, m in _sources(metrics):
-        payload = next((e for e in m["payload_events"] if e["action"] == "attach_payload"),
-                       None)
+        payload = next((e for e in m["payload_events"] if e["action"] == "attach_payload"), None)
         switch = next((e for e in m["adaptation_events"] if e["enabled"]), None)
-        rows.append((f"roll / pitch offset with payload [deg] ({label})",
-                     f"{_f(payload and payload['offset_roll_deg'])} / "
-                     f"{_f(payload and payload['offset_pitch_deg'])}", "-"))
-        rows.append((f"tilt [deg] ({label}; adaptive: steady mean)",
-                     _f(payload and payload["tilt_deg"]),
-                     _f(switch and switch["steady_tilt_mean_deg"], "{:.3f}")))
-        rows.append((f"time until the tilt stays < 1 deg [s] ({label})", "-",
-                     _f(switch and switch["time_to_tilt_below_1deg_s"], "{:.3f}")))
+        rows.append(
+            (
+                f"roll / pitch offset with payload [deg] ({label})",
+                f"{_f(payload and payload['offset_roll_deg'])} / "
+                f"{_f(payload and payload['offset_pitch_deg'])}",
+                "-",
+            )
+        )
+        rows.append(
+            (
+                f"tilt [deg] ({label}; adaptive: steady mean)",
+                _f(payload and payload["tilt_deg"]),
+                _f(switch and switch["steady_tilt_mean_deg"], "{:.3f}"),
+            )
+        )
+        rows.append(
+            (
+                f"time until the tilt stays < 1 deg [s] ({label})",
+                "-",
+                _f(switch and switch["time_to_tilt_below_1deg_s"], "{:.3f}"),
+            )
+        )
     for label, m in _sources(metrics):
         steps = summarize_steps(m["steps"], adaptive=True)
         pulses = _pulse_errors(m, True)
-        rows.append((f"pulses: worst overshoot [%] / rise [s] ({label})", "-",
-                     f"{_f(steps['overshoot_max_pct'], '{:.1f}')} / "
-                     f"{_f(steps['rise_time_max_s'], '{:.3f}')}"))
-        rows.append((f"pulses: worst RMS / max vs q_c [deg] ({label})", "-",
-                     f"{_f(pulses[0])} / {_f(pulses[1])}"))
+        rows.append(
+            (
+                f"pulses: worst overshoot [%] / rise [s] ({label})",
+                "-",
+                f"{_f(steps['overshoot_max_pct'], '{:.1f}')} / "
+                f"{_f(steps['rise_time_max_s'], '{:.3f}')}",
+            )
+        )
+        rows.append(
+            (
+                f"pulses: worst RMS / max vs q_c [deg] ({label})",
+                "-",
+                f"{_f(pulses[0])} / {_f(pulses[1])}",
+            )
+        )
     if "estimation_error" in metrics:
-        rows.append(("attitude estimation error, RMS [deg]",
-                     _f(metrics["estimation_error"]["rms_deg"]), ""))
+        rows.append(
+            ("attitude estimation error, RMS [deg]", _f(metrics["estimation_error"]["rms_deg"]), "")
+        )
     return _render(rows)
 
 
@@ -125,7 +173,6 @@ FLIGHTS = (("flight-test-1", table_flight_test_1), ("flight-test-2", table_fligh
 
 
 def main(args: argparse.Namespace) -> int:
-    from missions.mission_file import MissionError, load_mission
     from missions.runner import RunError, RunOptions, run_mission
 
     t0 = time.perf_counter()
@@ -133,8 +180,11 @@ def main(args: argparse.Namespace) -> int:
     for name, table in FLIGHTS:
         try:
             mission = load_mission(name)
-            options = RunOptions(out_dir=Path(args.out) / name, link=args.link,
-                                 progress=None if args.quiet else sys.stderr)
+            options = RunOptions(
+                out_dir=Path(args.out) / name,
+                link=args.link,
+                progress=None if args.quiet else sys.stderr,
+            )
             result = run_mission(mission, options)
         except (MissionError, RunError) as exc:
             print(f"quadhil demo: {name}: {exc}", file=sys.stderr)
@@ -144,12 +194,16 @@ def main(args: argparse.Namespace) -> int:
         rtf = result.metrics.get("real_time_factor")
         print(f"\n{mission.name}: {mission.description}")
         link = result.metrics.get("link", args.link)
-        print(f"  {result.metrics['flight_s']:.1f} s of flight over {link}, lockstep, "
-              f"{_f(rtf, '{:.1f}')}x real time")
+        print(
+            f"  {result.metrics['flight_s']:.1f} s of flight over {link}, lockstep, "
+            f"{_f(rtf, '{:.1f}')}x real time"
+        )
         print(table(result.metrics))
         print("plots:")
         for path in result.plots:
             print(f"  {path}")
-    print(f"\ndemo: {len(results)} flights in {time.perf_counter() - t0:.1f} s; outputs in "
-          f"{args.out}/")
+    print(
+        f"\ndemo: {len(results)} flights in {time.perf_counter() - t0:.1f} s; outputs in "
+        f"{args.out}/"
+    )
     return 0

@@ -60,21 +60,51 @@ def _vec(v: tuple[float, ...]) -> str:
 
 SCENARIOS: tuple[Scenario, ...] = (
     Scenario("nominal", "design = plant", False, seed=11),
-    Scenario("rough", "J_D = 0.6 J, design c_f = 1.3 x true", True,
-             design=f"inertia_kg_m2 = {_vec(tuple(0.6 * j for j in J))}\n"
-                    "thrust_coefficient_N_s2 = 7.241e-6\n", seed=12),
-    Scenario("payload", "80 g at the front-right arm tip from 1 s", True,
-             events="[[event]]\nt_s = 1.0\naction = \"attach_payload\"\nmass_kg = 0.08\n"
-                    "position_m = [0.1237, 0.1237, 0.0]\n", seed=13),
-    Scenario("inertia", "true inertia 1.5 x design", True,
-             vehicle=f"inertia_kg_m2 = {_vec(tuple(1.5 * j for j in J))}\n", seed=14),
-    Scenario("motor-lag", "true motor lag 80 ms, design 50 ms", True,
-             vehicle="motor_time_constant_s = 0.08\n", seed=15),
-    Scenario("gyro-noise", "gyro noise 3 x (2.1e-4 rad/s/sqrt(Hz))", False,
-             sensors="gyro_noise_density_rad_s_sqrtHz = 2.1e-4\n", seed=16),
-    Scenario("disturbance", "0.05 N m roll torque step from 1 s", False,
-             events="[[event]]\nt_s = 1.0\naction = \"disturbance\"\n"
-                    "torque_N_m = [0.05, 0.0, 0.0]\nduration_s = 9.0\n", seed=17),
+    Scenario(
+        "rough",
+        "J_D = 0.6 J, design c_f = 1.3 x true",
+        True,
+        design=f"inertia_kg_m2 = {_vec(tuple(0.6 * j for j in J))}\n"
+        "thrust_coefficient_N_s2 = 7.241e-6\n",
+        seed=12,
+    ),
+    Scenario(
+        "payload",
+        "80 g at the front-right arm tip from 1 s",
+        True,
+        events='[[event]]\nt_s = 1.0\naction = "attach_payload"\nmass_kg = 0.08\n'
+        "position_m = [0.1237, 0.1237, 0.0]\n",
+        seed=13,
+    ),
+    Scenario(
+        "inertia",
+        "true inertia 1.5 x design",
+        True,
+        vehicle=f"inertia_kg_m2 = {_vec(tuple(1.5 * j for j in J))}\n",
+        seed=14,
+    ),
+    Scenario(
+        "motor-lag",
+        "true motor lag 80 ms, design 50 ms",
+        True,
+        vehicle="motor_time_constant_s = 0.08\n",
+        seed=15,
+    ),
+    Scenario(
+        "gyro-noise",
+        "gyro noise 3 x (2.1e-4 rad/s/sqrt(Hz))",
+        False,
+        sensors="gyro_noise_density_rad_s_sqrtHz = 2.1e-4\n",
+        seed=16,
+    ),
+    Scenario(
+        "disturbance",
+        "0.05 N m roll torque step from 1 s",
+        False,
+        events='[[event]]\nt_s = 1.0\naction = "disturbance"\n'
+        "torque_N_m = [0.05, 0.0, 0.0]\nduration_s = 9.0\n",
+        seed=17,
+    ),
 )
 FLIGHT_S = 10.0
 PULSES_T_S = 4.0
@@ -87,9 +117,9 @@ def _label(law: str, adaptive: bool) -> str:
 def mission_text(scenario: Scenario, law: str, adaptive: bool) -> str:
     """The mission of one cell of the matrix."""
     parts = [
-        f"[mission]\nname = \"{scenario.name}-{_label(law, adaptive)}\"\n"
-        f"description = \"{scenario.title}\"\nduration_s = {FLIGHT_S}\nseed = {scenario.seed}\n"
-        "mode = \"lockstep\"\nlink = \"memory\"\nstart = \"hover\"\nstart_height_m = 1.5\n",
+        f'[mission]\nname = "{scenario.name}-{_label(law, adaptive)}"\n'
+        f'description = "{scenario.title}"\nduration_s = {FLIGHT_S}\nseed = {scenario.seed}\n'
+        'mode = "lockstep"\nlink = "memory"\nstart = "hover"\nstart_height_m = 1.5\n',
     ]
     if scenario.vehicle:
         parts.append("[vehicle]\n" + scenario.vehicle)
@@ -97,27 +127,29 @@ def mission_text(scenario: Scenario, law: str, adaptive: bool) -> str:
         parts.append("[sensors]\n" + scenario.sensors)
     if scenario.design:
         parts.append("[design]\n" + scenario.design)
-    parts.append(f"[controller]\nlaw = \"{law}\"\nadaptive = {'true' if adaptive else 'false'}\n")
+    parts.append(f'[controller]\nlaw = "{law}"\nadaptive = {"true" if adaptive else "false"}\n')
     if scenario.events:
         parts.append(scenario.events)
-    parts.append(f"[[event]]\nt_s = {PULSES_T_S}\naction = \"roll_pulses\"\namplitude_deg = 20.0\n"
-                 "width_s = 0.35\ncount = 4\ngap_s = 0.8\nalternate = true\n")
+    parts.append(
+        f'[[event]]\nt_s = {PULSES_T_S}\naction = "roll_pulses"\namplitude_deg = 20.0\n'
+        "width_s = 0.35\ncount = 4\ngap_s = 0.8\nalternate = true\n"
+    )
     return "\n".join(parts)
 
 
 def _fly_cell(scenario_name: str, label: str, out_dir: str) -> dict[str, Any]:
     """Worker: fly one cell in memory; returns its scorecard entry (no wall-clock figures)."""
-    from missions.metrics import Telemetry, _window, tilt_error_deg
+    from missions.metrics import _window, tilt_error_deg
     from missions.mission_file import parse_mission
     from missions.runner import RunOptions, run_mission
 
     scenario = next(s for s in SCENARIOS if s.name == scenario_name)
     law, adaptive = next((lw, a) for lab, lw, a in LAWS if lab == label)
-    mission = parse_mission(mission_text(scenario, law, adaptive),
-                            source=f"{scenario_name}-{label}.toml")
-    result = run_mission(mission, RunOptions(out_dir=Path(out_dir), progress=None,
-                                             plots=False))
-    tel = Telemetry.from_csv(result.telemetry_csv)
+    mission = parse_mission(
+        mission_text(scenario, law, adaptive), source=f"{scenario_name}-{label}.toml"
+    )
+    result = run_mission(mission, RunOptions(out_dir=Path(out_dir), progress=None, plots=False))
+    tel = result.telemetry
     sl = _window(tel.t_s, PULSES_T_S - 1.0, PULSES_T_S)
     hover_tilt = float(tilt_error_deg(tel)[sl].mean())
     return score(result.metrics, hover_tilt)
@@ -142,15 +174,25 @@ def score(m: dict[str, Any], hover_tilt_deg: float) -> dict[str, Any]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jobs", type=int, default=2, help="parallel flights (default 2)")
-    parser.add_argument("--out", default="runs/evaluate", metavar="DIR",
-                        help="output folder (default runs/evaluate)")
-    parser.add_argument("--only", action="append", metavar="SCENARIO",
-                        choices=[s.name for s in SCENARIOS], help="fly only this scenario")
+    parser.add_argument(
+        "--out",
+        default="runs/evaluate",
+        metavar="DIR",
+        help="output folder (default runs/evaluate)",
+    )
+    parser.add_argument(
+        "--only",
+        action="append",
+        metavar="SCENARIO",
+        choices=[s.name for s in SCENARIOS],
+        help="fly only this scenario",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
-def run_matrix(out: Path, jobs: int, only: list[str] | None = None,
-               progress: Any = sys.stderr) -> dict[str, Any]:
+def run_matrix(
+    out: Path, jobs: int, only: list[str] | None = None, progress: Any = sys.stderr
+) -> dict[str, Any]:
     """Fly the matrix; returns the scorecard (also written as scorecard.json / .md)."""
     scenarios = [s for s in SCENARIOS if not only or s.name in only]
     cells = [(s.name, label) for s in scenarios for label, _, _ in LAWS]
@@ -158,22 +200,34 @@ def run_matrix(out: Path, jobs: int, only: list[str] | None = None,
     t0 = time.perf_counter()
     ctx = get_context("spawn")
     with ProcessPoolExecutor(max_workers=max(1, jobs), mp_context=ctx) as pool:
-        futures = {pool.submit(_fly_cell, s, lab, str(out / s / lab)): (s, lab)
-                   for s, lab in cells}
+        futures = {pool.submit(_fly_cell, s, lab, str(out / s / lab)): (s, lab) for s, lab in cells}
         for k, fut in enumerate(as_completed(futures), 1):
             key = futures[fut]
             results[key] = fut.result()
             if progress is not None:
-                print(f"evaluate: {k}/{len(cells)} {key[0]} / {key[1]} "
-                      f"({time.perf_counter() - t0:.0f} s)", file=progress, flush=True)
+                print(
+                    f"evaluate: {k}/{len(cells)} {key[0]} / {key[1]} "
+                    f"({time.perf_counter() - t0:.0f} s)",
+                    file=progress,
+                    flush=True,
+                )
     card = {
-        "flight": {"duration_s": FLIGHT_S, "pulses": "4 x 20 deg, 0.35 s, gaps 0.8 s, from 4 s",
-                   "link": "memory (lockstep)", "estimator": "complementary filter",
-                   "attitude": "true (plant)"},
+        "flight": {
+            "duration_s": FLIGHT_S,
+            "pulses": "4 x 20 deg, 0.35 s, gaps 0.8 s, from 4 s",
+            "link": "memory (lockstep)",
+            "estimator": "complementary filter",
+            "attitude": "true (plant)",
+        },
         "laws": [label for label, _, _ in LAWS],
         "scenarios": [
-            {"name": s.name, "title": s.title, "mismatch": s.mismatch, "seed": s.seed,
-             "results": {lab: results[(s.name, lab)] for lab, _, _ in LAWS}}
+            {
+                "name": s.name,
+                "title": s.title,
+                "mismatch": s.mismatch,
+                "seed": s.seed,
+                "results": {lab: results[(s.name, lab)] for lab, _, _ in LAWS},
+            }
             for s in scenarios
         ],
     }
@@ -212,15 +266,17 @@ def scorecard_markdown(card: dict[str, Any]) -> str:
         "",
     ]
     for sc in card["scenarios"]:
-        lines.append(f"## {sc['name']}: {sc['title']}" + (" (model mismatch)" if sc["mismatch"]
-                                                            else ""))
+        lines.append(
+            f"## {sc['name']}: {sc['title']}" + (" (model mismatch)" if sc["mismatch"] else "")
+        )
         lines.append("")
         lines.append("| law | " + " | ".join(c[0] for c in COLUMNS) + " |")
         lines.append("|---|" + "---:|" * len(COLUMNS))
         for law in card["laws"]:
             r = sc["results"][law]
-            lines.append(f"| {law} | " + " | ".join(_f(r.get(k), fmt) for _, k, fmt in COLUMNS)
-                         + " |")
+            lines.append(
+                f"| {law} | " + " | ".join(_f(r.get(k), fmt) for _, k, fmt in COLUMNS) + " |"
+            )
         lines.append("")
     return "\n".join(lines)
 
@@ -235,20 +291,28 @@ def comparison_plot(out: Path, scenario: Scenario) -> Path:
     from missions.metrics import Telemetry, tilt_error_deg
 
     fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
-    colors = {"paper": "tab:blue", "paper-baseline": "tab:cyan", "px4": "tab:orange",
-              "lee": "tab:green"}
-    ref_drawn = False
-    for label, _, _ in LAWS:
+    colors = {
+        "paper": "tab:blue",
+        "paper-baseline": "tab:cyan",
+        "px4": "tab:orange",
+        "lee": "tab:green",
+    }
+    for k, (label, _, _) in enumerate(LAWS):
         tel = Telemetry.from_csv(out / scenario.name / label / "telemetry.csv")
         t = tel.t_s
-        if not ref_drawn:
+        if k == 0:
             axes[0].plot(t, tel.column("ref_roll_deg"), color="0.6", lw=1.0, label="reference")
-            ref_drawn = True
         style = "--" if label == "lee" else "-"  # lee flies like paper-baseline: dashed on top
-        axes[0].plot(t, tel.column("true_roll_deg"), color=colors[label], lw=1.0, ls=style,
-                     label=label)
-        axes[1].plot(t, angle_between_deg(tel.quat("true_"), tel.quat("cmd_")),
-                     color=colors[label], lw=1.0, label=label)
+        axes[0].plot(
+            t, tel.column("true_roll_deg"), color=colors[label], lw=1.0, ls=style, label=label
+        )
+        axes[1].plot(
+            t,
+            angle_between_deg(tel.quat("true_"), tel.quat("cmd_")),
+            color=colors[label],
+            lw=1.0,
+            label=label,
+        )
         axes[2].plot(t, tilt_error_deg(tel), color=colors[label], lw=1.0, label=label)
     axes[0].set_ylabel("roll [deg]")
     axes[1].set_ylabel("error vs q_c [deg]")
@@ -275,7 +339,9 @@ def main(args: argparse.Namespace) -> int:
         print(f"quadhil evaluate: {exc}", file=sys.stderr)
         return 1
     print(scorecard_markdown(card))
-    print(f"evaluate: {len(card['scenarios'])} scenarios x {len(card['laws'])} laws in "
-          f"{time.perf_counter() - t0:.0f} s with {args.jobs} jobs; {out}/scorecard.md, "
-          f"{out}/scorecard.json, {out}/<scenario>.png")
+    print(
+        f"evaluate: {len(card['scenarios'])} scenarios x {len(card['laws'])} laws in "
+        f"{time.perf_counter() - t0:.0f} s with {args.jobs} jobs; {out}/scorecard.md, "
+        f"{out}/scorecard.json, {out}/<scenario>.png"
+    )
     return 0

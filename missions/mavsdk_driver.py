@@ -1,5 +1,5 @@
 """Drive a vehicle through MAVSDK, as a ground-control script would: connect, set parameters,
-upload the mission, arm, start it, follow its progress.
+upload the mission, arm, start it.
 
 Every wait is bounded; every failure raises ``DriverError`` naming the step and MAVSDK's
 result. The vehicle may be ours (``quadhil vehicle``) or any MAVLink autopilot.
@@ -46,8 +46,13 @@ class VehicleDriver:
     url : MAVSDK connection URL, e.g. ``udpin://127.0.0.1:14540``.
     """
 
-    def __init__(self, url: str, *, connect_timeout_s: float = 20.0,
-                 log_path: str | os.PathLike | None = None) -> None:
+    def __init__(
+        self,
+        url: str,
+        *,
+        connect_timeout_s: float = 20.0,
+        log_path: str | os.PathLike | None = None,
+    ) -> None:
         from mavsdk import ComponentType, Configuration, ConnectionResult, Mavsdk
 
         self.url = url
@@ -78,19 +83,6 @@ class VehicleDriver:
         self.mission = MissionRaw(system)
         self.param = Param(system)
         self.telemetry = Telemetry(system)
-        self._progress_lock = threading.Lock()
-        self._progress: tuple[int, int] = (0, 0)
-        self._progress_handle = self.mission.subscribe_mission_progress(self._on_progress)
-
-    def _on_progress(self, progress: Any, _user_data: Any) -> None:
-        with self._progress_lock:
-            self._progress = (progress.current, progress.total)
-
-    @property
-    def mission_progress(self) -> tuple[int, int]:
-        """(current, total) from MISSION_CURRENT as MAVSDK last reported it."""
-        with self._progress_lock:
-            return self._progress
 
     def set_params(self, values: Mapping[str, float], kinds: Mapping[str, str]) -> None:
         """Set each parameter and read it back; ``kinds`` maps name -> "int" | "float"."""
@@ -115,8 +107,21 @@ class VehicleDriver:
         from mavsdk.plugins.mission_raw import MissionItem, MissionRawError
 
         plan = [
-            MissionItem(seq, MAV_FRAME_MISSION, it.command, 1 if seq == 0 else 0, 1,
-                        it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, 0)
+            MissionItem(
+                seq,
+                MAV_FRAME_MISSION,
+                it.command,
+                1 if seq == 0 else 0,
+                1,
+                it.param1,
+                it.param2,
+                it.param3,
+                it.param4,
+                it.x,
+                it.y,
+                it.z,
+                0,
+            )
             for seq, it in enumerate(items)
         ]
         try:
@@ -155,17 +160,12 @@ class VehicleDriver:
         if self._closed:
             return
         self._closed = True
-        try:
-            handle = getattr(self, "_progress_handle", None)
-            if handle is not None:
-                self.mission.unsubscribe_mission_progress(handle)
-        finally:
-            self._mavsdk.destroy()
-            if self._log is not None:
-                from mavsdk.logging import log_unsubscribe
+        self._mavsdk.destroy()
+        if self._log is not None:
+            from mavsdk.logging import log_unsubscribe
 
-                log_unsubscribe()
-                self._log.close()
+            log_unsubscribe()
+            self._log.close()
 
     def __enter__(self) -> VehicleDriver:
         return self

@@ -42,11 +42,15 @@ class Telemetry:
         self.n = n.pop() if n else 0
 
     @classmethod
+    def from_rows(cls, header: Sequence[str], data: np.ndarray) -> Telemetry:
+        """From an N x len(header) array, e.g. ``missions.telemetry.join_logs``'s."""
+        return cls({name: data[:, i] for i, name in enumerate(header)})
+
+    @classmethod
     def from_csv(cls, path: str | Path) -> Telemetry:
         from hil_bridge.ticklog import read_ticklog
 
-        header, data = read_ticklog(path)
-        return cls({name: data[:, i] for i, name in enumerate(header)})
+        return cls.from_rows(*read_ticklog(path))
 
     def __contains__(self, name: str) -> bool:
         return name in self._c
@@ -85,8 +89,9 @@ def find_roll_steps(tel: Telemetry) -> list[Step]:
     return [Step(int(i), float(tel.t_s[i]), float(ref[i - 1]), float(ref[i])) for i in jumps]
 
 
-def step_response(tel: Telemetry, step: Step, end_index: int, roll_deg: np.ndarray | None = None
-                  ) -> dict[str, float | None]:
+def step_response(
+    tel: Telemetry, step: Step, end_index: int, roll_deg: np.ndarray | None = None
+) -> dict[str, float | None]:
     """Rise time (to 90 %) and overshoot (% of the step) of the roll angle (default: the true
     roll) over one step."""
     roll_all = tel.column("true_roll_deg") if roll_deg is None else roll_deg
@@ -110,15 +115,24 @@ def _window(t: np.ndarray, t0: float, t1: float) -> slice:
     return slice(i0, i1)
 
 
+def _steady(t: np.ndarray, t0: float, t1: float) -> slice:
+    """The steady part of the window [t0, t1) after an event at t0: from
+    ``SETTLE_AFTER_EVENT_S`` (at most half the window) on."""
+    return _window(t, t0 + min(SETTLE_AFTER_EVENT_S, 0.5 * (t1 - t0)), t1)
+
+
 def _err_stats(err: np.ndarray, sl: slice, prefix: str) -> dict[str, float]:
     e = err[sl]
-    return {f"rms_{prefix}_deg": _rms(e), f"max_{prefix}_deg": float(e.max()) if len(e) else
-            float("nan")}
+    return {
+        f"rms_{prefix}_deg": _rms(e),
+        f"max_{prefix}_deg": float(e.max()) if len(e) else float("nan"),
+    }
 
 
 def tilt_error_deg(tel: Telemetry, prefix: str = "true_") -> np.ndarray:
     """Angle between the body z axis (true, or ``prefix`` "est_") and the reference body z
     axis [deg] (yaw ignored)."""
+
     def z_axis(q: np.ndarray) -> np.ndarray:
         w, x, y, z = q.T
         return np.stack((2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)), -1)
@@ -128,8 +142,9 @@ def tilt_error_deg(tel: Telemetry, prefix: str = "true_") -> np.ndarray:
     return np.degrees(np.arccos(cos))
 
 
-def compute_metrics(tel: Telemetry, mission: Any, *, extra: Mapping[str, Any] | None = None
-                    ) -> dict[str, Any]:
+def compute_metrics(
+    tel: Telemetry, mission: Any, *, extra: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
     """All metrics of one flight as a JSON-ready dict.
 
     tel : the flight's telemetry from flight start. mission : ``missions.mission_file.Mission``
@@ -139,14 +154,19 @@ def compute_metrics(tel: Telemetry, mission: Any, *, extra: Mapping[str, Any] | 
     The attitude figures are computed on the true attitude (top level) and again on the
     vehicle's own estimate (``imu_estimate``: what the paper's figures show, "from IMU").
     """
-    out: dict[str, Any] = {"mission": mission.name,
-                           "flight_s": float(tel.t_s[-1]) if tel.n else 0.0, "ticks": tel.n}
+    out: dict[str, Any] = {
+        "mission": mission.name,
+        "flight_s": float(tel.t_s[-1]) if tel.n else 0.0,
+        "ticks": tel.n,
+    }
     out.update(_attitude_metrics(tel, mission, "true_"))
     if all(f"est_q{c}" in tel for c in "wxyz"):
         out["imu_estimate"] = _attitude_metrics(tel, mission, "est_")
         est_err = angle_between_deg(tel.quat("true_"), tel.quat("est_"))
-        out["estimation_error"] = {"rms_deg": _rms(est_err),
-                                   "max_deg": float(est_err.max()) if tel.n else None}
+        out["estimation_error"] = {
+            "rms_deg": _rms(est_err),
+            "max_deg": float(est_err.max()) if tel.n else None,
+        }
     if all(f"u{i}" in tel for i in range(1, 5)):
         u = np.stack([tel.column(f"u{i}") for i in range(1, 5)], -1)
         sat = np.any(u >= U_SATURATED, axis=-1)
@@ -179,8 +199,10 @@ def _attitude_metrics(tel: Telemetry, mission: Any, prefix: str) -> dict[str, An
 
     out: dict[str, Any] = {}
     out["tracking"] = {
-        "all": {**_err_stats(err_cmd, slice(None), "vs_cmd"),
-                **_err_stats(err_ref, slice(None), "vs_ref")},
+        "all": {
+            **_err_stats(err_cmd, slice(None), "vs_cmd"),
+            **_err_stats(err_ref, slice(None), "vs_ref"),
+        },
         "segments": [],
     }
     switches = [e for e in mission.controller_events if isinstance(e, AdaptationSwitch)]
@@ -190,21 +212,30 @@ def _attitude_metrics(tel: Telemetry, mission: Any, prefix: str) -> dict[str, An
         if i > 0:
             adaptive_now = switches[i - 1].enabled
         sl = _window(t, bounds[i], bounds[i + 1])
-        out["tracking"]["segments"].append({
-            "t0_s": bounds[i], "t1_s": bounds[i + 1], "adaptive": adaptive_now,
-            **_err_stats(err_cmd, sl, "vs_cmd"), **_err_stats(err_ref, sl, "vs_ref"),
-        })
+        out["tracking"]["segments"].append(
+            {
+                "t0_s": bounds[i],
+                "t1_s": bounds[i + 1],
+                "adaptive": adaptive_now,
+                **_err_stats(err_cmd, sl, "vs_cmd"),
+                **_err_stats(err_ref, sl, "vs_ref"),
+            }
+        )
 
     adaptive_col = tel.column("adaptive") if "adaptive" in tel else np.zeros(tel.n)
     steps = find_roll_steps(tel)
     out["steps"] = []
     for k, step in enumerate(steps):
         end_index = steps[k + 1].index if k + 1 < len(steps) else tel.n
-        out["steps"].append({
-            "t_s": step.t_s, "from_deg": step.from_deg, "to_deg": step.to_deg,
-            "adaptive": bool(adaptive_col[step.index]),
-            **step_response(tel, step, end_index, roll),
-        })
+        out["steps"].append(
+            {
+                "t_s": step.t_s,
+                "from_deg": step.from_deg,
+                "to_deg": step.to_deg,
+                "adaptive": bool(adaptive_col[step.index]),
+                **step_response(tel, step, end_index, roll),
+            }
+        )
 
     out["pulses"] = []
     for ev in mission.controller_events:
@@ -216,12 +247,15 @@ def _attitude_metrics(tel: Telemetry, mission: Any, prefix: str) -> dict[str, An
             t0 = ev.t_us * 1e-6 + k * (width_s + gap_s)
             sl = _window(t, t0, min(t0 + window_s, end_s))
             i0 = sl.start if sl.start < tel.n else tel.n - 1
-            out["pulses"].append({
-                "t_s": t0, "window_s": window_s,
-                "sign": 1 if (not ev.alternate or k % 2 == 0) else -1,
-                "adaptive": bool(adaptive_col[i0]) if tel.n else False,
-                **_err_stats(err_cmd, sl, "vs_cmd"),
-            })
+            out["pulses"].append(
+                {
+                    "t_s": t0,
+                    "window_s": window_s,
+                    "sign": 1 if (not ev.alternate or k % 2 == 0) else -1,
+                    "adaptive": bool(adaptive_col[i0]) if tel.n else False,
+                    **_err_stats(err_cmd, sl, "vs_cmd"),
+                }
+            )
 
     out["payload_events"] = []
     for ev in mission.plant_events:
@@ -229,17 +263,19 @@ def _attitude_metrics(tel: Telemetry, mission: Any, prefix: str) -> dict[str, An
             continue
         t0 = ev.t_us * 1e-6
         t1 = next_event_after(t0)
-        sl = _window(t, t0 + min(SETTLE_AFTER_EVENT_S, 0.5 * (t1 - t0)), t1)
+        sl = _steady(t, t0, t1)
         roll_off = roll[sl] - tel.column("ref_roll_deg")[sl]
         pitch_off = pitch[sl] - tel.column("ref_pitch_deg")[sl]
-        out["payload_events"].append({
-            "t_s": t0,
-            "action": "attach_payload" if isinstance(ev, AttachPayload) else "detach_payload",
-            "window_s": [float(t[sl][0]) if len(t[sl]) else None, t1],
-            "offset_roll_deg": float(np.mean(roll_off)) if len(roll_off) else None,
-            "offset_pitch_deg": float(np.mean(pitch_off)) if len(pitch_off) else None,
-            "tilt_deg": float(np.mean(tilt_err[sl])) if len(roll_off) else None,
-        })
+        out["payload_events"].append(
+            {
+                "t_s": t0,
+                "action": "attach_payload" if isinstance(ev, AttachPayload) else "detach_payload",
+                "window_s": [float(t[sl][0]) if len(t[sl]) else None, t1],
+                "offset_roll_deg": _mean_or_none(roll_off),
+                "offset_pitch_deg": _mean_or_none(pitch_off),
+                "tilt_deg": _mean_or_none(tilt_err[sl]),
+            }
+        )
 
     out["adaptation_events"] = []
     for ev in switches:
@@ -257,15 +293,19 @@ def _attitude_metrics(tel: Telemetry, mission: Any, prefix: str) -> dict[str, An
             below_1 = float(t[after][above[-1] + 1] - t0)
         else:
             below_1 = None  # never stays below 1 deg before the next event
-        steady = _window(t, t0 + min(SETTLE_AFTER_EVENT_S, 0.5 * (t1 - t0)), t1)
-        out["adaptation_events"].append({
-            "t_s": t0, "enabled": ev.enabled,
-            "tilt_before_deg": _mean_or_none(tilt_err[before]),
-            "time_to_tilt_below_1deg_s": below_1,
-            "steady_tilt_mean_deg": _mean_or_none(tilt_err[steady]),
-            "steady_tilt_max_deg": float(np.max(tilt_err[steady])) if len(tilt_err[steady])
-            else None,
-        })
+        steady = _steady(t, t0, t1)
+        out["adaptation_events"].append(
+            {
+                "t_s": t0,
+                "enabled": ev.enabled,
+                "tilt_before_deg": _mean_or_none(tilt_err[before]),
+                "time_to_tilt_below_1deg_s": below_1,
+                "steady_tilt_mean_deg": _mean_or_none(tilt_err[steady]),
+                "steady_tilt_max_deg": float(np.max(tilt_err[steady]))
+                if len(tilt_err[steady])
+                else None,
+            }
+        )
 
     first_event = event_times[0] if event_times else end_s
     hover = _window(t, min(0.5, first_event / 2), first_event)
@@ -281,8 +321,9 @@ def _mean_or_none(x: np.ndarray) -> float | None:
     return float(np.mean(x)) if len(x) else None
 
 
-def summarize_steps(steps: Sequence[Mapping[str, Any]], *, adaptive: bool | None = None
-                    ) -> dict[str, float | None]:
+def summarize_steps(
+    steps: Sequence[Mapping[str, Any]], *, adaptive: bool | None = None
+) -> dict[str, float | None]:
     """Worst rise time and overshoot over the steps (optionally only with/without adaptation)."""
     sel = [s for s in steps if adaptive is None or s["adaptive"] == adaptive]
     rises = [s["rise_time_s"] for s in sel if s["rise_time_s"] is not None]

@@ -42,8 +42,14 @@ GEOMETRIES = ("paper", "px4_quad_x")
 ESTIMATORS = ("filter", "truth")
 POLICIES = ("strict", "px4")
 LAWS = ("paper", "px4", "lee")
-_CHOICES = {"mode": MODES, "link": LINKS, "start": STARTS, "geometry": GEOMETRIES,
-            "estimator": ESTIMATORS, "policy": POLICIES}
+_CHOICES = {
+    "mode": MODES,
+    "link": LINKS,
+    "start": STARTS,
+    "geometry": GEOMETRIES,
+    "estimator": ESTIMATORS,
+    "policy": POLICIES,
+}
 MAX_DURATION_S = 2147.0  # mission items carry t_us in an int32
 FRAME_RADIUS_M = 0.20  # a payload must sit on the airframe: |(x, y)| <= arm 0.175 m + margin
 FRAME_HALF_HEIGHT_M = 0.10
@@ -124,8 +130,7 @@ class Mission:
         plant = self.plant_setup()
         vehicle = self.vehicle_setup()
         lines = [f"# mission as run (from {self.source})", "", "[mission]"]
-        for key in ("name", "description", "duration_s", "seed", "mode", "link", "start",
-                    "start_height_m", "rate_hz", "geometry", "estimator", "policy"):
+        for key in _MISSION_KEYS:
             lines.append(f"{key} = {_toml_value(getattr(self, key))}")
         lines += ["", "[vehicle]"] + _dataclass_lines(plant.vehicle)
         lines += ["", "[sensors]"] + _dataclass_lines(plant.sensors)
@@ -140,7 +145,6 @@ class Mission:
         for raw in self.raw_events:
             lines += ["", "[[event]]"] + [f"{k} = {_toml_value(v)}" for k, v in raw.items()]
         return "\n".join(lines) + "\n"
-
 
     def with_overrides(self, **changes: Any) -> Mission:
         """The same mission with ``[mission]`` keys changed (mode, link, seed, estimator ...),
@@ -164,9 +168,9 @@ class Mission:
 def _check_link_and_mode(link: str, mode: str, source: str) -> None:
     if link == "memory" and mode != "lockstep":
         raise MissionError(
-            f"{source}: [mission] link = \"memory\" with mode = {mode!r}: the in-memory link "
+            f'{source}: [mission] link = "memory" with mode = {mode!r}: the in-memory link '
             "runs plant and controller in one thread and can only fly lockstep "
-            "(use link = \"udp\", \"tcp\" or \"serial\" for real time)"
+            '(use link = "udp", "tcp" or "serial" for real time)'
         )
 
 
@@ -240,7 +244,7 @@ def _build(doc: Mapping[str, Any], source: str, overrides: Mapping[str, Any]) ->
     if start == "hover" and start_height_m < 0.3:
         raise MissionError(
             f"{source}: [mission] start_height_m = {start_height_m!r}: a hover start needs "
-            "at least 0.3 m (or start = \"ground\")"
+            'at least 0.3 m (or start = "ground")'
         )
     rate_hz = ctx.integer(m, "rate_hz", default=1000, lo=100, hi=4000)
     if 1_000_000 % rate_hz:
@@ -276,7 +280,7 @@ def _build(doc: Mapping[str, Any], source: str, overrides: Mapping[str, Any]) ->
         ev, full = _event(raw, i, source, duration_s, last_t)
         last_t = full["t_s"]
         filled.append(full)
-        if isinstance(ev, AttitudeStep | RollPulses | AdaptationSwitch | HeightStep):
+        if isinstance(ev, ControllerEvent):
             # the wire carries float32 mission items: round-trip now, so that the in-memory
             # and the networked runs fly the very same values
             controller_events.append(_through_the_wire(ev))
@@ -284,31 +288,62 @@ def _build(doc: Mapping[str, Any], source: str, overrides: Mapping[str, Any]) ->
             plant_events.append(ev)
 
     mission = Mission(
-        name=name, duration_s=duration_s, seed=seed, mode=mode, link=link, start=start,
-        start_height_m=start_height_m, rate_hz=rate_hz, geometry=geometry,
-        estimator=estimator, policy=policy, law=law, vehicle=vehicle, sensors=sensors,
-        design=design, controller=controller, plant_events=tuple(plant_events),
-        controller_events=tuple(controller_events), source=source,
-        description=description, raw_events=tuple(filled),
+        name=name,
+        duration_s=duration_s,
+        seed=seed,
+        mode=mode,
+        link=link,
+        start=start,
+        start_height_m=start_height_m,
+        rate_hz=rate_hz,
+        geometry=geometry,
+        estimator=estimator,
+        policy=policy,
+        law=law,
+        vehicle=vehicle,
+        sensors=sensors,
+        design=design,
+        controller=controller,
+        plant_events=tuple(plant_events),
+        controller_events=tuple(controller_events),
+        source=source,
+        description=description,
+        raw_events=tuple(filled),
     )
     _check_sections(mission)
     return mission
 
 
-_MISSION_KEYS = ("name", "description", "duration_s", "seed", "mode", "link", "start",
-                 "start_height_m", "rate_hz", "geometry", "estimator", "policy")
+_MISSION_KEYS = (
+    "name",
+    "description",
+    "duration_s",
+    "seed",
+    "mode",
+    "link",
+    "start",
+    "start_height_m",
+    "rate_hz",
+    "geometry",
+    "estimator",
+    "policy",
+)
 
 _EVENT_KEYS: dict[str, dict[str, Any]] = {
     # action: {key: default (or REQUIRED)}
     "height": {"height_m": "REQUIRED"},
     "attitude": {"roll_deg": 0.0, "pitch_deg": 0.0, "yaw_deg": 0.0},
-    "roll_pulses": {"amplitude_deg": "REQUIRED", "width_s": "REQUIRED", "count": 1,
-                    "gap_s": 0.0, "alternate": True},
+    "roll_pulses": {
+        "amplitude_deg": "REQUIRED",
+        "width_s": "REQUIRED",
+        "count": 1,
+        "gap_s": 0.0,
+        "alternate": True,
+    },
     "adaptation": {"enabled": "REQUIRED"},
     "attach_payload": {"mass_kg": "REQUIRED", "position_m": "REQUIRED"},
     "detach_payload": {},
-    "disturbance": {"torque_N_m": "REQUIRED", "duration_s": "REQUIRED",
-                    "force_N": [0.0, 0.0, 0.0]},
+    "disturbance": {"torque_N_m": "REQUIRED", "duration_s": "REQUIRED", "force_N": [0.0, 0.0, 0.0]},
     "motor_efficiency": {"motor": "REQUIRED", "factor": "REQUIRED"},
 }
 
@@ -358,8 +393,9 @@ def _event(raw: Mapping[str, Any], i: int, source: str, duration_s: float, last_
                 f"(duration_s = {duration_s!r})"
             )
         full.update(amplitude_deg=a, width_s=w, count=n, gap_s=g, alternate=alt)
-        return RollPulses(t_us, math.radians(a), int(round(w * 1e6)), n,
-                          int(round(g * 1e6)), alt), full
+        return RollPulses(
+            t_us, math.radians(a), int(round(w * 1e6)), n, int(round(g * 1e6)), alt
+        ), full
     if action == "adaptation":
         en = ctx.boolean(raw, "enabled")
         full["enabled"] = en
@@ -396,15 +432,23 @@ def _event(raw: Mapping[str, Any], i: int, source: str, duration_s: float, last_
     return MotorEfficiency(t_us, motor, factor), full
 
 
+_F32 = struct.Struct("<f")
+
+
+def _f32(v: float) -> float:
+    """``v`` as a float32 carries it (PARAM_SET values, MISSION_ITEM_INT params and z)."""
+    return _F32.unpack(_F32.pack(v))[0]
+
+
 def _through_the_wire(event: ControllerEvent) -> ControllerEvent:
     item = encode_event(event)
-    f32 = struct.Struct("<f")
-
-    def r(v: float) -> float:
-        return f32.unpack(f32.pack(v))[0]
-
-    wire = item._replace(param1=r(item.param1), param2=r(item.param2), param3=r(item.param3),
-                         param4=r(item.param4), z=r(item.z))
+    wire = item._replace(
+        param1=_f32(item.param1),
+        param2=_f32(item.param2),
+        param3=_f32(item.param3),
+        param4=_f32(item.param4),
+        z=_f32(item.z),
+    )
     return decode_event(wire)
 
 
@@ -426,7 +470,7 @@ def _check_controller_params(values: Mapping[str, Any], source: str) -> dict[str
             raise MissionError(f"{source}: [controller] {key} = {value!r}: {exc}") from None
         if isinstance(value, float):
             # parameters travel as float32 (PARAM_SET): fly that value on every link
-            value = struct.unpack("<f", struct.pack("<f", value))[0]
+            value = _f32(value)
         out[table.spec(key).name] = value
     return out
 
@@ -441,12 +485,10 @@ def _site_defaults(controller: dict[str, Any], sensors: Mapping[str, Any], sourc
         site = SensorParams.from_mapping(sensors, source=f"{source} [sensors]")
     except ValueError as exc:
         raise MissionError(str(exc)) from None
-    f32 = struct.Struct("<f")
     if "EST_MAG_DECL" not in controller:
-        decl = math.radians(site.mag_declination_deg)
-        controller["EST_MAG_DECL"] = f32.unpack(f32.pack(decl))[0]
+        controller["EST_MAG_DECL"] = _f32(math.radians(site.mag_declination_deg))
     if "EST_GND_ALT" not in controller:
-        controller["EST_GND_ALT"] = f32.unpack(f32.pack(site.home_alt_m))[0]
+        controller["EST_GND_ALT"] = _f32(site.home_alt_m)
 
 
 def _check_sections(mission: Mission) -> None:
@@ -468,8 +510,9 @@ def _table(doc: Mapping[str, Any], name: str, source: str) -> Mapping[str, Any]:
     return t
 
 
-def _no_unknown(t: Mapping[str, Any], allowed: Sequence[str], source: str, where: str,
-                what: str = "key") -> None:
+def _no_unknown(
+    t: Mapping[str, Any], allowed: Sequence[str], source: str, where: str, what: str = "key"
+) -> None:
     for key in t:
         if key not in allowed:
             raise MissionError(
@@ -538,8 +581,11 @@ class _Ctx:
 
     def vector(self, t, key, *, default=None, lo=-math.inf, hi=math.inf):
         v = self._get(t, key, default)
-        if (not isinstance(v, list | tuple) or len(v) != 3
-                or any(isinstance(x, bool) or not isinstance(x, int | float) for x in v)):
+        if (
+            not isinstance(v, list | tuple)
+            or len(v) != 3
+            or any(isinstance(x, bool) or not isinstance(x, int | float) for x in v)
+        ):
             raise self._err(key, v, "must be a list of 3 numbers [x, y, z] (body FRD)")
         out = tuple(float(x) for x in v)
         if any(math.isnan(x) or math.isinf(x) or not lo <= x <= hi for x in out):

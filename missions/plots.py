@@ -39,7 +39,7 @@ def _marks(ax, mission: Any) -> None:
             ax.axvline(ev.t_us * 1e-6, color="k", ls=":", lw=1.0)
 
 
-def _attitude(tel: Telemetry, mission: Any, path: Path) -> None:
+def _attitude(tel: Telemetry, mission: Any, path: Path) -> bool:
     t = tel.t_s
     fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for ax, axis in zip(axes, ("roll", "pitch")):
@@ -50,12 +50,12 @@ def _attitude(tel: Telemetry, mission: Any, path: Path) -> None:
         ax.set_ylabel(f"{axis} [deg]")
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right", fontsize=8)
-    axes[0].set_title(f"{mission.name}: attitude (dashed red: adaptation switch, "
-                      "dotted: payload)")
+    axes[0].set_title(f"{mission.name}: attitude (dashed red: adaptation switch, dotted: payload)")
     axes[-1].set_xlabel("mission time [s]")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return True
 
 
 def _closeup_windows(tel: Telemetry, mission: Any) -> list[tuple[str, float, float]]:
@@ -73,8 +73,9 @@ def _closeup_windows(tel: Telemetry, mission: Any) -> list[tuple[str, float, flo
         k0 = 1 if ev.count >= 3 else 0
         start = t0 + k0 * period - 0.15
         pulses = min(ev.count - k0, 2)
-        stop = start + 0.15 + (pulses - 1) * period + ev.width_us * 1e-6 + min(
-            0.6, ev.gap_us * 1e-6)
+        stop = (
+            start + 0.15 + (pulses - 1) * period + ev.width_us * 1e-6 + min(0.6, ev.gap_us * 1e-6)
+        )
         i = min(int(np.searchsorted(tel.t_s, start + 0.15)), tel.n - 1)
         label = "with adaptation" if adaptive[i] else "baseline"
         windows.setdefault(label, (start, stop))
@@ -109,8 +110,11 @@ def _estimates(tel: Telemetry, mission: Any, path: Path) -> bool:
         return False
     t = tel.t_s
     fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
-    titles = ("Θ̂ (gyroscopic parameters) [1]", "Λ̂ / Λ_D (control effectiveness) [1]",
-              "τ̂_d (disturbance) [rad/s²]")
+    titles = (
+        "Θ̂ (gyroscopic parameters) [1]",
+        "Λ̂ / Λ_D (control effectiveness) [1]",
+        "τ̂_d (disturbance) [rad/s²]",
+    )
     for ax, prefix, title in zip(axes, ("theta", "lambda", "taud"), titles):
         for i, color in zip((1, 2, 3), ("tab:blue", "tab:orange", "tab:green")):
             y = tel.column(f"{prefix}{i}_hat")
@@ -129,14 +133,12 @@ def _estimates(tel: Telemetry, mission: Any, path: Path) -> bool:
     return True
 
 
-def _errors(tel: Telemetry, mission: Any, path: Path) -> None:
+def _errors(tel: Telemetry, mission: Any, path: Path) -> bool:
     t = tel.t_s
     true_q = tel.quat("true_")
     fig, ax = plt.subplots(figsize=(10, 3.5))
-    ax.plot(t, angle_between_deg(true_q, tel.quat("ref_")), color=REF, lw=1.0,
-            label="‖q⁻¹ q_r‖")
-    ax.plot(t, angle_between_deg(true_q, tel.quat("cmd_")), color=CMD, lw=1.0,
-            label="‖q⁻¹ q_c‖")
+    ax.plot(t, angle_between_deg(true_q, tel.quat("ref_")), color=REF, lw=1.0, label="‖q⁻¹ q_r‖")
+    ax.plot(t, angle_between_deg(true_q, tel.quat("cmd_")), color=CMD, lw=1.0, label="‖q⁻¹ q_c‖")
     _marks(ax, mission)
     ax.set_ylabel("attitude error [deg]")
     ax.set_xlabel("mission time [s]")
@@ -145,6 +147,7 @@ def _errors(tel: Telemetry, mission: Any, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return True
 
 
 def _rotors(tel: Telemetry, mission: Any, path: Path) -> bool:
@@ -168,19 +171,18 @@ def _rotors(tel: Telemetry, mission: Any, path: Path) -> bool:
     return True
 
 
+# each figure: its file, and the function that draws it (False: the flight has no data for it)
+_FIGURES = (
+    ("attitude.png", _attitude),
+    ("roll_closeup.png", _closeup),
+    ("adaptive_estimates.png", _estimates),
+    ("tracking_error.png", _errors),
+    ("rotors.png", _rotors),
+)
+
+
 def write_plots(tel: Telemetry, mission: Any, folder: str | Path) -> list[Path]:
     """Write every figure of one flight into ``folder``; returns the paths written."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    _attitude(tel, mission, folder / "attitude.png")
-    written.append(folder / "attitude.png")
-    if _closeup(tel, mission, folder / "roll_closeup.png"):
-        written.append(folder / "roll_closeup.png")
-    if _estimates(tel, mission, folder / "adaptive_estimates.png"):
-        written.append(folder / "adaptive_estimates.png")
-    _errors(tel, mission, folder / "tracking_error.png")
-    written.append(folder / "tracking_error.png")
-    if _rotors(tel, mission, folder / "rotors.png"):
-        written.append(folder / "rotors.png")
-    return written
+    return [folder / name for name, draw in _FIGURES if draw(tel, mission, folder / name)]

@@ -33,8 +33,6 @@ class PtyRelay:
             self._slaves.append(slave)  # kept open so the pty survives until both ends attach
             paths.append(os.ttyname(slave))
         self.device_a, self.device_b = paths
-        self.bytes_a_to_b = 0
-        self.bytes_b_to_a = 0
         self._stop_r, self._stop_w = os.pipe()
         self._thread = threading.Thread(target=self._run, name="pty-relay", daemon=True)
         self._thread.start()
@@ -65,10 +63,6 @@ class PtyRelay:
                     except OSError:
                         break
                     view = view[n:]
-                if fd == a:
-                    self.bytes_a_to_b += len(data)
-                else:
-                    self.bytes_b_to_a += len(data)
 
     def close(self) -> None:
         if self._stop_w < 0:

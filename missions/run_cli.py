@@ -7,48 +7,86 @@ import sys
 from pathlib import Path
 
 from missions.mission_file import LINKS, MissionError, load_mission, shipped_missions
+from missions.runner import SERIAL_BAUD, RunError, RunOptions, run_mission
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = parser
-    p.add_argument("mission", metavar="MISSION",
-                   help="mission file, or a shipped mission: " + ", ".join(shipped_missions()))
+    p.add_argument(
+        "mission",
+        metavar="MISSION",
+        help="mission file, or a shipped mission: " + ", ".join(shipped_missions()),
+    )
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
-    p.add_argument("--link", choices=LINKS, default=None,
-                   help="override [mission] link (memory: one process, no MAVSDK)")
-    p.add_argument("--realtime", action="store_true",
-                   help="fly in real time (the plant paces itself on the wall clock)")
+    p.add_argument(
+        "--link",
+        choices=LINKS,
+        default=None,
+        help="override [mission] link (memory: one process, no MAVSDK)",
+    )
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="fly in real time (the plant paces itself on the wall clock)",
+    )
     p.add_argument("--seed", type=int, default=None, help="override [mission] seed")
-    p.add_argument("--plant", metavar="URL", default=None,
-                   help="use a running plant at this HIL URL instead of starting one")
-    p.add_argument("--vehicle", metavar="URL", default=None,
-                   help="use a running vehicle: its MAVSDK URL, e.g. udpin://127.0.0.1:14540")
-    p.add_argument("--hil", metavar="URL", default=None,
-                   help="with --vehicle: the plant's HIL server, where that vehicle connects "
-                        "(default tcpin:127.0.0.1:4560 / udpin:127.0.0.1:14560 by --link)")
-    p.add_argument("--serial-device", metavar="DEV", default=None,
-                   help="serial link: the plant's device (default: a pseudo-terminal pair)")
-    p.add_argument("--baud", type=int, default=2_000_000,
-                   help="serial baud rate (default 2000000: 1 kHz HIL needs more than 1.03 "
-                        "Mbaud, see `quadhil link budget`)")
-    p.add_argument("--gcs", metavar="URL", default="udpout:127.0.0.1:14550",
-                   help="extra ground link of the vehicle for QGC/MAVProxy ('' for none)")
+    p.add_argument(
+        "--plant",
+        metavar="URL",
+        default=None,
+        help="use a running plant at this HIL URL instead of starting one",
+    )
+    p.add_argument(
+        "--vehicle",
+        metavar="URL",
+        default=None,
+        help="use a running vehicle: its MAVSDK URL, e.g. udpin://127.0.0.1:14540",
+    )
+    p.add_argument(
+        "--hil",
+        metavar="URL",
+        default=None,
+        help="with --vehicle: the plant's HIL server, where that vehicle connects "
+        "(default tcpin:127.0.0.1:4560 / udpin:127.0.0.1:14560 by --link)",
+    )
+    p.add_argument(
+        "--serial-device",
+        metavar="DEV",
+        default=None,
+        help="serial link: the plant's device (default: a pseudo-terminal pair)",
+    )
+    p.add_argument(
+        "--baud",
+        type=int,
+        default=SERIAL_BAUD,
+        help=f"serial baud rate (default {SERIAL_BAUD}: 1 kHz HIL needs more than "
+        "1.03 Mbaud, see `quadhil link budget`)",
+    )
+    p.add_argument(
+        "--gcs",
+        metavar="URL",
+        default="udpout:127.0.0.1:14550",
+        help="extra ground link of the vehicle for QGC/MAVProxy ('' for none)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
 def main(args: argparse.Namespace) -> int:
-    from missions.runner import RunError, RunOptions, run_mission
-
     try:
         mission = load_mission(args.mission, seed=args.seed)
     except MissionError as exc:
         print(f"quadhil run: {exc}", file=sys.stderr)
         return 2
     options = RunOptions(
-        out_dir=Path(args.out), link=args.link, realtime=args.realtime,
-        plant_url=args.plant, vehicle_url=args.vehicle, hil_url=args.hil,
+        out_dir=Path(args.out),
+        link=args.link,
+        realtime=args.realtime,
+        plant_url=args.plant,
+        vehicle_url=args.vehicle,
+        hil_url=args.hil,
         serial_device=args.serial_device,
-        baud=args.baud, gcs_url=args.gcs or None,
+        baud=args.baud,
+        gcs_url=args.gcs or None,
         progress=None if args.quiet else sys.stderr,
     )
     try:

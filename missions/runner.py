@@ -25,11 +25,14 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from missions.mission_file import Mission
+
+if TYPE_CHECKING:
+    from missions.metrics import Telemetry
 
 SERIAL_BAUD = 2_000_000  # 1 kHz HIL needs > 1.03 Mbaud (the armed actuator frame is 93 B)
 PLANT_BOOT_TIMEOUT_S = 60.0
@@ -78,21 +81,23 @@ class RunOptions:
 
 @dataclass(frozen=True)
 class RunResult:
-    """What a run produced."""
+    """What a run produced (``telemetry``: the columns of ``telemetry_csv``)."""
 
     out_dir: Path
     telemetry_csv: Path
     metrics: dict[str, Any]
     plots: list[Path]
     wall_s: float
+    telemetry: Telemetry = field(repr=False, compare=False)
 
 
 def run_mission(mission: Mission, options: RunOptions) -> RunResult:
     """Fly ``mission`` as ``options`` say; raises ``RunError`` with the reason on failure."""
+    # overrides are validated as in a file (a link the mode cannot use is caught here)
     if options.link:
-        mission = _override(mission, link=options.link)
+        mission = mission.with_overrides(link=options.link)
     if options.realtime:
-        mission = _override(mission, mode="realtime")
+        mission = mission.with_overrides(mode="realtime")
     out = Path(options.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "mission.toml").write_text(mission.to_toml(), encoding="utf-8")
@@ -103,12 +108,6 @@ def run_mission(mission: Mission, options: RunOptions) -> RunResult:
         extra = _fly_processes(mission, out, options)
     wall_s = time.perf_counter() - t0
     return _outputs(mission, out, extra, wall_s, options)
-
-
-def _override(mission: Mission, **changes: Any) -> Mission:
-    """The mission with ``[mission]`` keys changed, validated as in a file (a link the mode
-    cannot use is caught here)."""
-    return mission.with_overrides(**changes)
 
 
 def _say(options: RunOptions, text: str) -> None:
@@ -140,38 +139,33 @@ def _fly_in_memory(mission: Mission, out: Path, options: RunOptions) -> dict[str
         n += 1
         if not n % 2000:
             now = time.perf_counter()
-            _say(options, f"run: {mission.name}: t = {n / mission.rate_hz:6.2f} s "
-                          f"({2000 / mission.rate_hz / (now - t_last):5.1f}x real time)")
+            _say(
+                options,
+                f"run: {mission.name}: t = {n / mission.rate_hz:6.2f} s "
+                f"({2000 / mission.rate_hz / (now - t_last):5.1f}x real time)",
+            )
             t_last = now
         return act
 
     _say(options, f"run: {mission.name}: in memory, lockstep, {mission.duration_s} s")
     t0 = time.perf_counter()
     try:
-        res = run_memory(mission.plant_setup(), answer, log_path=out / "plant.csv",
-                         tlog_path=out / "flight.tlog")
+        res = run_memory(
+            mission.plant_setup(), answer, log_path=out / "plant.csv", tlog_path=out / "flight.tlog"
+        )
     except Exception as exc:
         raise RunError(f"{mission.name}: in-memory flight failed: {exc}") from exc
     finally:
         vlog.close()
     return {
-        "link": "memory", "mode": "lockstep", "plant_ticks": res.ticks,
-        "flight_wall_s": res.wall_time_s, "real_time_factor": res.real_time_factor,
+        "link": "memory",
+        "mode": "lockstep",
+        "plant_ticks": res.ticks,
+        "flight_wall_s": res.wall_time_s,
+        "real_time_factor": res.real_time_factor,
         "run_memory_wall_s": time.perf_counter() - t0,
-        "link_counters": {"plant": _counters_dict(res.counters)},
+        "link_counters": {"plant": res.counters.as_dict()},
     }
-
-
-def _counters_dict(snapshot: Any) -> dict[str, Any]:
-    if hasattr(snapshot, "as_dict"):
-        return snapshot.as_dict()
-    if hasattr(snapshot, "_asdict"):
-        return dict(snapshot._asdict())
-    from dataclasses import asdict, is_dataclass
-
-    if is_dataclass(snapshot):
-        return asdict(snapshot)
-    return {"repr": repr(snapshot)}
 
 
 # -- processes ----------------------------------------------------------------------------
@@ -201,13 +195,26 @@ def _die_with_parent() -> None:
         libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
 
 
-def _start(name: str, argv: list[str], log_path: Path, options: RunOptions,
-           echo: Callable[[str], bool] | None = None) -> _Proc:
+def _start(
+    name: str,
+    argv: list[str],
+    log_path: Path,
+    options: RunOptions,
+    echo: Callable[[str], bool] | None = None,
+) -> _Proc:
     log = open(log_path, "w", encoding="utf-8")  # noqa: SIM115 (closed by the reader thread)
     env = dict(os.environ, PYTHONUNBUFFERED="1", MAVLINK20="1")
-    popen = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                             stdin=subprocess.DEVNULL, env=env, text=True, bufsize=1,
-                             start_new_session=True, preexec_fn=_die_with_parent)
+    popen = subprocess.Popen(
+        argv,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        env=env,
+        text=True,
+        bufsize=1,
+        start_new_session=True,
+        preexec_fn=_die_with_parent,
+    )
     proc = _Proc(name, popen, log_path)
 
     def pump() -> None:
@@ -247,8 +254,9 @@ def _tail(proc: _Proc, n: int = 12) -> str:
     return "\n".join(f"  {proc.name}> {line}" for line in proc.lines[-n:])
 
 
-def _hil_urls(mission: Mission, options: RunOptions, stack: contextlib.ExitStack
-              ) -> tuple[str, str]:
+def _hil_urls(
+    mission: Mission, options: RunOptions, stack: contextlib.ExitStack
+) -> tuple[str, str]:
     """(plant URL, vehicle URL) of the HIL link."""
     if mission.link == "udp":
         port = free_port(socket.SOCK_DGRAM)
@@ -282,8 +290,9 @@ def _vehicle_side_from_stream(mission: Mission, recorder: Any, out: Path) -> Non
 
     recorder.save(out / "vehicle_stream.json")
     try:
-        vehicle_log_from_stream(out / "plant.csv", out / "vehicle_stream.json", mission,
-                                out / "vehicle.csv")
+        vehicle_log_from_stream(
+            out / "plant.csv", out / "vehicle_stream.json", mission, out / "vehicle.csv"
+        )
     except ValueError as exc:
         raise RunError(f"{mission.name}: {exc}") from None
 
@@ -297,7 +306,7 @@ def _vehicle_model_file(mission: Mission, out: Path) -> Path:
     for line in text.splitlines():
         if line.startswith("["):
             section = line.strip()
-        if section in ("[[event]]",):
+        if section == "[[event]]":
             continue
         if section == "[controller]" and line and not line.startswith(("[", "law")):
             continue
@@ -327,23 +336,41 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                 api_url = options.vehicle_url
             else:
                 if not vehicle_hil:
-                    raise RunError("serial runs on a named device need --vehicle URL (the "
-                                   "board's ground link)")
+                    raise RunError(
+                        "serial runs on a named device need --vehicle URL (the board's ground link)"
+                    )
                 api_port = free_port(socket.SOCK_DGRAM)
                 api_url = f"udpin://127.0.0.1:{api_port}"
-                argv = [*cli, "vehicle", "--hil", vehicle_hil,
-                        "--mission", str(_vehicle_model_file(mission, out)),
-                        "--api", f"udpout:127.0.0.1:{api_port}",
-                        "--log", str(out / "vehicle.csv")]
+                argv = [
+                    *cli,
+                    "vehicle",
+                    "--hil",
+                    vehicle_hil,
+                    "--mission",
+                    str(_vehicle_model_file(mission, out)),
+                    "--api",
+                    f"udpout:127.0.0.1:{api_port}",
+                    "--log",
+                    str(out / "vehicle.csv"),
+                ]
                 if options.gcs_url:
                     argv += ["--api", options.gcs_url]
                 if plant_url is None:  # someone else's plant: the vehicle logs what it sees
-                    argv += ["--truth-log", str(out / "plant.csv"), "--tlog",
-                             str(out / "flight.tlog"), "--duration-s", str(mission.duration_s),
-                             "--summary-json", str(out / "vehicle_summary.json")]
+                    argv += [
+                        "--truth-log",
+                        str(out / "plant.csv"),
+                        "--tlog",
+                        str(out / "flight.tlog"),
+                        "--duration-s",
+                        str(mission.duration_s),
+                        "--summary-json",
+                        str(out / "vehicle_summary.json"),
+                    ]
                 vehicle = _start("vehicle", argv, out / "vehicle.log", options)
-                _say(options, f"run: {mission.name}: vehicle started (HIL {vehicle_hil}, "
-                              f"ground {api_url})")
+                _say(
+                    options,
+                    f"run: {mission.name}: vehicle started (HIL {vehicle_hil}, ground {api_url})",
+                )
             driver = stack.enter_context(VehicleDriver(api_url, log_path=out / "mavsdk.log"))
             if options.vehicle_url:
                 from missions.vehicle_stream import StreamRecorder
@@ -356,40 +383,72 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
             driver.arm()
             if mission.controller_events:
                 driver.start_mission()
-            _say(options, f"run: {mission.name}: {len(mission.controller)} parameters set, "
-                          f"{len(mission.controller_events)} mission items uploaded, armed")
+            _say(
+                options,
+                f"run: {mission.name}: {len(mission.controller)} parameters set, "
+                f"{len(mission.controller_events)} mission items uploaded, armed",
+            )
             if plant_url is None:
                 return _follow_external_plant(mission, vehicle, out, options)
-            argv = [*cli, "plant", "--hil", plant_url, "--mission",
-                    str(out / "mission.toml"), "--log", str(out / "plant.csv"),
-                    "--tlog", str(out / "flight.tlog"), "--mode", mission.mode,
-                    "--policy", mission.policy, "--boot-timeout-s", str(PLANT_BOOT_TIMEOUT_S),
-                    "--summary-json", str(out / "plant_summary.json")]
+            argv = [
+                *cli,
+                "plant",
+                "--hil",
+                plant_url,
+                "--mission",
+                str(out / "mission.toml"),
+                "--log",
+                str(out / "plant.csv"),
+                "--tlog",
+                str(out / "flight.tlog"),
+                "--mode",
+                mission.mode,
+                "--policy",
+                mission.policy,
+                "--boot-timeout-s",
+                str(PLANT_BOOT_TIMEOUT_S),
+                "--summary-json",
+                str(out / "plant_summary.json"),
+            ]
             t0 = time.perf_counter()
-            plant = _start("plant", argv, out / "plant.log", options,
-                           echo=lambda line: line.startswith(_PLANT_PROGRESS))
+            plant = _start(
+                "plant",
+                argv,
+                out / "plant.log",
+                options,
+                echo=lambda line: line.startswith(_PLANT_PROGRESS),
+            )
             timeout_s = 60.0 + 20.0 * mission.duration_s
             try:
                 rc = plant.popen.wait(timeout_s)
             except subprocess.TimeoutExpired:
-                raise RunError(f"{mission.name}: the plant did not finish within {timeout_s:g} "
-                               f"s of wall time\n{_tail(plant)}") from None
+                raise RunError(
+                    f"{mission.name}: the plant did not finish within {timeout_s:g} "
+                    f"s of wall time\n{_tail(plant)}"
+                ) from None
             wall = time.perf_counter() - t0
             plant.reader.join(timeout=2.0)
             if rc != 0:
-                raise RunError(f"{mission.name}: the plant exited with status {rc}\n"
-                               f"{_tail(plant)}" + (f"\n{_tail(vehicle)}" if vehicle else ""))
+                raise RunError(
+                    f"{mission.name}: the plant exited with status {rc}\n"
+                    f"{_tail(plant)}" + (f"\n{_tail(vehicle)}" if vehicle else "")
+                )
             if vehicle is not None and vehicle.popen.poll() is not None:
-                raise RunError(f"{mission.name}: the vehicle exited early (status "
-                               f"{vehicle.popen.returncode})\n{_tail(vehicle)}")
+                raise RunError(
+                    f"{mission.name}: the vehicle exited early (status "
+                    f"{vehicle.popen.returncode})\n{_tail(vehicle)}"
+                )
             if recorder is not None:
                 _vehicle_side_from_stream(mission, recorder, out)
             summary = json.loads((out / "plant_summary.json").read_text(encoding="utf-8"))
             return {
-                "link": mission.link, "mode": mission.mode, "plant_process_wall_s": wall,
+                "link": mission.link,
+                "mode": mission.mode,
+                "plant_process_wall_s": wall,
                 "flight_wall_s": summary["wall_time_s"],
                 "real_time_factor": summary["real_time_factor"],
-                "plant_ticks": summary["ticks"], "boot_ticks": summary["boot_ticks"],
+                "plant_ticks": summary["ticks"],
+                "boot_ticks": summary["boot_ticks"],
                 "link_counters": {"plant": summary["counters"]},
                 "realtime": summary["realtime"],
             }
@@ -405,8 +464,9 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                 _say(options, f"run: vehicle exited with status {rc_vehicle}\n{_tail(vehicle)}")
 
 
-def _follow_external_plant(mission: Mission, vehicle: _Proc | None, out: Path,
-                           options: RunOptions) -> dict[str, Any]:
+def _follow_external_plant(
+    mission: Mission, vehicle: _Proc | None, out: Path, options: RunOptions
+) -> dict[str, Any]:
     """A plant that is not ours flies the mission: our vehicle logs the plant as its
     HIL_STATE_QUATERNION shows it (``plant.csv`` with NaN where no HIL message tells, e.g.
     rotor speeds), writes the tlog, and ends after the mission's duration."""
@@ -417,50 +477,58 @@ def _follow_external_plant(mission: Mission, vehicle: _Proc | None, out: Path,
         )
     t0 = time.perf_counter()
     timeout_s = 120.0 + 20.0 * mission.duration_s
-    _say(options, f"run: {mission.name}: flying the plant at {options.plant_url} for "
-                  f"{mission.duration_s} s of mission time")
+    _say(
+        options,
+        f"run: {mission.name}: flying the plant at {options.plant_url} for "
+        f"{mission.duration_s} s of mission time",
+    )
     try:
         rc = vehicle.popen.wait(timeout_s)
     except subprocess.TimeoutExpired:
-        raise RunError(f"{mission.name}: the flight did not end within {timeout_s:g} s of wall "
-                       f"time (is the plant at {options.plant_url} running?)\n"
-                       f"{_tail(vehicle)}") from None
+        raise RunError(
+            f"{mission.name}: the flight did not end within {timeout_s:g} s of wall "
+            f"time (is the plant at {options.plant_url} running?)\n"
+            f"{_tail(vehicle)}"
+        ) from None
     wall = time.perf_counter() - t0
     vehicle.reader.join(timeout=2.0)
     if rc != 0:
         raise RunError(f"{mission.name}: the vehicle exited with status {rc}\n{_tail(vehicle)}")
     summary = json.loads((out / "vehicle_summary.json").read_text(encoding="utf-8"))
     return {
-        "link": f"external plant {options.plant_url}", "mode": mission.mode,
-        "flight_wall_s": wall, "real_time_factor": mission.duration_s / wall,
+        "link": f"external plant {options.plant_url}",
+        "mode": mission.mode,
+        "flight_wall_s": wall,
+        "real_time_factor": mission.duration_s / wall,
         "link_counters": {"vehicle": summary["counters"]},
         "plant_observed_by_vehicle": True,
     }
 
 
 # -- outputs ------------------------------------------------------------------------------
-def _outputs(mission: Mission, out: Path, extra: dict[str, Any], wall_s: float,
-             options: RunOptions) -> RunResult:
+def _outputs(
+    mission: Mission, out: Path, extra: dict[str, Any], wall_s: float, options: RunOptions
+) -> RunResult:
+    from hil_bridge.ticklog import write_csv
     from missions.metrics import Telemetry, compute_metrics
     from missions.plots import write_plots
-    from missions.telemetry import TelemetryError, merge_logs
+    from missions.telemetry import TELEMETRY_COLUMNS, TelemetryError, join_logs
 
-    telemetry_csv = out / "telemetry.csv"
     try:
-        rows = merge_logs(out / "plant.csv", out / "vehicle.csv", telemetry_csv)
+        data = join_logs(out / "plant.csv", out / "vehicle.csv")
     except TelemetryError as exc:
         raise RunError(f"{mission.name}: {exc}") from None
-    tel = Telemetry.from_csv(telemetry_csv)
-    flight_s = float(tel.t_s[-1]) if rows else 0.0
-    extra = dict(extra, run_wall_s=wall_s, rows=rows)
+    telemetry_csv = out / "telemetry.csv"
+    write_csv(telemetry_csv, TELEMETRY_COLUMNS, data)
+    tel = Telemetry.from_rows(TELEMETRY_COLUMNS, data)  # the file's values, bit for bit
+    extra = dict(extra, run_wall_s=wall_s, rows=tel.n)
     metrics = compute_metrics(tel, mission, extra=extra)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
     plots = write_plots(tel, mission, out / "plots") if options.plots else []
-    _say(options, f"run: {mission.name}: {rows} ticks, {flight_s:.2f} s of flight, "
-                  f"{extra.get('real_time_factor') or float('nan'):.1f}x real time; outputs "
-                  f"in {out}")
-    return RunResult(out, telemetry_csv, metrics, plots, wall_s)
-
-
-def with_out_dir(options: RunOptions, out_dir: Path) -> RunOptions:
-    return replace(options, out_dir=out_dir)
+    _say(
+        options,
+        f"run: {mission.name}: {tel.n} ticks, {metrics['flight_s']:.2f} s of flight, "
+        f"{extra.get('real_time_factor') or float('nan'):.1f}x real time; outputs "
+        f"in {out}",
+    )
+    return RunResult(out, telemetry_csv, metrics, plots, wall_s, tel)

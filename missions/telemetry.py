@@ -19,16 +19,16 @@ import numpy as np
 from hil_bridge.ticklog import read_ticklog, write_csv
 from missions.attitude_arrays import euler_zyx_deg
 
-# telemetry column <- (source, column); "plant" or "vehicle" logs, or derived (None)
-_FROM_PLANT = (
+# the columns taken as they are from the plant's and from the vehicle's log (the rest derived)
+FROM_PLANT = (
     "true_qw", "true_qx", "true_qy", "true_qz",
     "true_p_rad_s", "true_q_rad_s", "true_r_rad_s",
     "pos_n_m", "pos_e_m", "pos_d_m", "vel_n_m_s", "vel_e_m_s", "vel_d_m_s",
     "rotor1_rad_s", "rotor2_rad_s", "rotor3_rad_s", "rotor4_rad_s",
     "u1", "u2", "u3", "u4", "payload_kg",
     "dist_tx_N_m", "dist_ty_N_m", "dist_tz_N_m",
-)
-_FROM_VEHICLE = (
+)  # fmt: skip
+FROM_VEHICLE = (
     "est_qw", "est_qx", "est_qy", "est_qz", "est_p_rad_s", "est_q_rad_s", "est_r_rad_s",
     "cmd_qw", "cmd_qx", "cmd_qy", "cmd_qz", "cmd_p_rad_s", "cmd_q_rad_s", "cmd_r_rad_s",
     "ref_qw", "ref_qx", "ref_qy", "ref_qz",
@@ -39,7 +39,7 @@ _FROM_VEHICLE = (
     "tau_c1_N_m", "tau_c2_N_m", "tau_c3_N_m",
     "tau_ach1_N_m", "tau_ach2_N_m", "tau_ach3_N_m",
     "saturation",
-)
+)  # fmt: skip
 TELEMETRY_COLUMNS: tuple[str, ...] = (
     "t_s", "t_us",
     "true_qw", "true_qx", "true_qy", "true_qz",
@@ -61,7 +61,7 @@ TELEMETRY_COLUMNS: tuple[str, ...] = (
     "tau_ach1_N_m", "tau_ach2_N_m", "tau_ach3_N_m",
     "saturation",
     "dist_tx_N_m", "dist_ty_N_m", "dist_tz_N_m",
-)
+)  # fmt: skip
 
 
 _atan2 = np.frompyfunc(math.atan2, 2, 1)
@@ -96,10 +96,19 @@ def read_log(path: str | Path) -> tuple[list[str], np.ndarray]:
 
 def merge_logs(plant_csv: str | Path, vehicle_csv: str | Path, out_csv: str | Path) -> int:
     """Join the two logs into ``out_csv``; returns the number of rows written."""
+    data = join_logs(plant_csv, vehicle_csv)
+    write_csv(out_csv, TELEMETRY_COLUMNS, data)
+    return len(data)
+
+
+def join_logs(plant_csv: str | Path, vehicle_csv: str | Path) -> np.ndarray:
+    """The telemetry of the two logs: N x len(TELEMETRY_COLUMNS) floats, one row per tick."""
     p_head, p = read_log(plant_csv)
     v_head, v = read_log(vehicle_csv)
-    for name, head, src in (("plant", p_head, plant_csv), ("vehicle", v_head, vehicle_csv)):
-        need = _FROM_PLANT if name == "plant" else (*_FROM_VEHICLE, "mission_t_us")
+    for name, head, src, need in (
+        ("plant", p_head, plant_csv, FROM_PLANT),
+        ("vehicle", v_head, vehicle_csv, (*FROM_VEHICLE, "mission_t_us")),
+    ):
         missing = [c for c in ("t_us", *need) if c not in head]
         if missing:
             raise TelemetryError(f"{src}: {name} log lacks columns {missing}")
@@ -119,9 +128,9 @@ def merge_logs(plant_csv: str | Path, vehicle_csv: str | Path, out_csv: str | Pa
     cols["t_us"] = common
     mission_t = v[:, vi["mission_t_us"]].astype(np.int64)
     cols["t_s"] = mission_t * 1e-6
-    for c in _FROM_PLANT:
+    for c in FROM_PLANT:
         cols[c] = p[:, pi[c]]
-    for c in _FROM_VEHICLE:
+    for c in FROM_VEHICLE:
         cols[c] = v[:, vi[c]]
     q_true = np.stack([cols[f"true_q{c}"] for c in "wxyz"], -1)
     euler = euler_zyx_deg(q_true)
@@ -131,6 +140,4 @@ def merge_logs(plant_csv: str | Path, vehicle_csv: str | Path, out_csv: str | Pa
         angles = euler_zyx_deg_libm(q)
         cols[f"{src}_roll_deg"], cols[f"{src}_pitch_deg"], cols[f"{src}_yaw_deg"] = angles.T
     cols["height_m"] = -cols["pos_d_m"]
-    write_csv(out_csv, TELEMETRY_COLUMNS, np.stack([np.asarray(cols[c], dtype=float)
-                                                    for c in TELEMETRY_COLUMNS], axis=-1))
-    return len(common)
+    return np.stack([np.asarray(cols[c], dtype=float) for c in TELEMETRY_COLUMNS], axis=-1)

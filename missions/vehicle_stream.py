@@ -26,22 +26,12 @@ from controller import quat
 from controller.events import AdaptationSwitch
 from controller.sequencer import Sequencer
 from hil_bridge.ticklog import read_ticklog, write_csv
+from missions.telemetry import FROM_VEHICLE
 
 STREAM_RATE_HZ = 250.0
 _ESTIMATES = tuple(f"{p}{i}" for p in ("theta", "lambda", "taud") for i in (1, 2, 3))
-VEHICLE_COLUMNS = (
-    "t_us", "mission_t_us",
-    "est_qw", "est_qx", "est_qy", "est_qz", "est_p_rad_s", "est_q_rad_s", "est_r_rad_s",
-    "cmd_qw", "cmd_qx", "cmd_qy", "cmd_qz", "cmd_p_rad_s", "cmd_q_rad_s", "cmd_r_rad_s",
-    "ref_qw", "ref_qx", "ref_qy", "ref_qz",
-    "height_sp_m", "height_est_m",
-    *(f"{n}_hat" for n in _ESTIMATES),
-    "adaptive", "armed",
-    "e1_rad_s", "e2_rad_s", "e3_rad_s",
-    "tau_c1_N_m", "tau_c2_N_m", "tau_c3_N_m",
-    "tau_ach1_N_m", "tau_ach2_N_m", "tau_ach3_N_m",
-    "saturation",
-)
+# what the telemetry join needs of a vehicle log
+VEHICLE_COLUMNS = ("t_us", "mission_t_us", *FROM_VEHICLE)
 
 
 class StreamRecorder:
@@ -66,25 +56,51 @@ class StreamRecorder:
         from mavsdk.plugins.mavlink_direct import MavlinkMessage
 
         for msg_id in (31, 83):  # ATTITUDE_QUATERNION, ATTITUDE_TARGET
-            fields = {"target_system": 1, "target_component": 1, "command": 511,
-                      "confirmation": 0, "param1": msg_id,
-                      "param2": 1e6 / STREAM_RATE_HZ, "param3": 0, "param4": 0, "param5": 0,
-                      "param6": 0, "param7": 0}
-            self._direct.send_command(MavlinkMessage("COMMAND_LONG", 245, 190, 1, 1,
-                                                     json.dumps(fields)))
+            fields = {
+                "target_system": 1,
+                "target_component": 1,
+                "command": 511,
+                "confirmation": 0,
+                "param1": msg_id,
+                "param2": 1e6 / STREAM_RATE_HZ,
+                "param3": 0,
+                "param4": 0,
+                "param5": 0,
+                "param6": 0,
+                "param7": 0,
+            }
+            self._direct.send_command(
+                MavlinkMessage("COMMAND_LONG", 245, 190, 1, 1, json.dumps(fields))
+            )
 
     def _on_attitude(self, msg: Any, _ud: Any) -> None:
         f = json.loads(msg.fields_json)
-        row = (float(f["time_boot_ms"]), f["q1"], f["q2"], f["q3"], f["q4"],
-               f["rollspeed"], f["pitchspeed"], f["yawspeed"])
+        row = (
+            float(f["time_boot_ms"]),
+            f["q1"],
+            f["q2"],
+            f["q3"],
+            f["q4"],
+            f["rollspeed"],
+            f["pitchspeed"],
+            f["yawspeed"],
+        )
         with self._lock:
             self.attitude.append(row)
 
     def _on_target(self, msg: Any, _ud: Any) -> None:
         f = json.loads(msg.fields_json)
         q = f["q"]
-        row = (float(f["time_boot_ms"]), q[0], q[1], q[2], q[3], f["body_roll_rate"],
-               f["body_pitch_rate"], f["body_yaw_rate"])
+        row = (
+            float(f["time_boot_ms"]),
+            q[0],
+            q[1],
+            q[2],
+            q[3],
+            f["body_roll_rate"],
+            f["body_pitch_rate"],
+            f["body_yaw_rate"],
+        )
         with self._lock:
             self.target.append(row)
 
@@ -97,8 +113,7 @@ class StreamRecorder:
 
     def save(self, path: str | Path) -> None:
         with self._lock:
-            doc = {"attitude": self.attitude, "target": self.target,
-                   "estimates": self.estimates}
+            doc = {"attitude": self.attitude, "target": self.target, "estimates": self.estimates}
         Path(path).write_text(json.dumps(doc), encoding="utf-8")
 
     def close(self) -> None:
@@ -119,8 +134,9 @@ def _hold(t_us: np.ndarray, samples: list[tuple[float, ...]], width: int) -> np.
     return out
 
 
-def vehicle_log_from_stream(plant_csv: str | Path, stream_json: str | Path, mission: Any,
-                            out_csv: str | Path) -> int:
+def vehicle_log_from_stream(
+    plant_csv: str | Path, stream_json: str | Path, mission: Any, out_csv: str | Path
+) -> int:
     """Write the vehicle log (``VEHICLE_COLUMNS``) at the plant's ticks; returns its rows."""
     header, plant = read_ticklog(plant_csv)
     col = {c: i for i, c in enumerate(header)}
@@ -136,8 +152,9 @@ def vehicle_log_from_stream(plant_csv: str | Path, stream_json: str | Path, miss
     stream = json.loads(Path(stream_json).read_text(encoding="utf-8"))
     est = _hold(t_us, [tuple(r) for r in stream["attitude"]], 7)
     cmd = _hold(t_us, [tuple(r) for r in stream["target"]], 7)
-    hats = np.stack([_hold(t_us, [tuple(r) for r in stream["estimates"][n]], 1)[:, 0]
-                     for n in _ESTIMATES], -1)
+    hats = np.stack(
+        [_hold(t_us, [tuple(r) for r in stream["estimates"][n]], 1)[:, 0] for n in _ESTIMATES], -1
+    )
 
     # q_r: the sequencer the vehicle runs, on the mission's events, from the flight start
     seq = Sequencer()
@@ -157,8 +174,12 @@ def vehicle_log_from_stream(plant_csv: str | Path, stream_json: str | Path, miss
                 adaptive_now = ev.enabled
         ref[i] = quat.from_euler_zyx(seq.roll_ref_rad, seq.pitch_rad, seq.yaw_rad)
         adaptive[i] = 1.0 if adaptive_now else 0.0
-    nan = np.full(n, math.nan)
-    cols = [t_us, t_us - t_start, *est.T, *cmd.T, *ref.T, nan, nan, *hats.T, adaptive, armed,
-            *(nan,) * 9, nan]
-    write_csv(out_csv, VEHICLE_COLUMNS, np.stack(cols, -1))
+    cols = {"t_us": t_us, "mission_t_us": t_us - t_start, "adaptive": adaptive, "armed": armed}
+    for src, held in (("est", est), ("cmd", cmd)):
+        names = [f"{src}_q{c}" for c in "wxyz"] + [f"{src}_{a}_rad_s" for a in "pqr"]
+        cols.update(zip(names, held.T))
+    cols.update(zip([f"ref_q{c}" for c in "wxyz"], ref.T))
+    cols.update(zip([f"{name}_hat" for name in _ESTIMATES], hats.T))
+    nan = np.full(n, math.nan)  # not streamed: model error, torques, saturation, height
+    write_csv(out_csv, VEHICLE_COLUMNS, np.stack([cols.get(c, nan) for c in VEHICLE_COLUMNS], -1))
     return n

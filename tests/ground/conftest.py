@@ -31,5 +31,3 @@ def rig_factory() -> Iterator[Callable[..., Rig]]:
     finally:
         for close in closers:
             close()
-
-

@@ -118,8 +118,10 @@ class FakeVehicle:
             self.omega = (0.0, 0.0, 0.0)
         if self.armed and self.mode == MODE_MISSION and self.t_armed_us is not None:
             mission_t = self.t_us - self.t_armed_us
-            while (self.mission_current < len(self.events)
-                   and self.events[self.mission_current].t_us <= mission_t):
+            while (
+                self.mission_current < len(self.events)
+                and self.events[self.mission_current].t_us <= mission_t
+            ):
                 event = self.events[self.mission_current]
                 if isinstance(event, AdaptationSwitch):
                     self.adaptive = event.enabled
@@ -142,8 +144,9 @@ class FakeVehicle:
             hil_connected=s,
             q_NB=self.q if s else None,
             omega_B_rad_s=self.omega if s else None,
-            q_NB_cmd=(self.setpoint.q_NB_sp if self.setpoint and self.setpoint.q_NB_sp
-                      else self.q) if s else None,
+            q_NB_cmd=(self.setpoint.q_NB_sp if self.setpoint and self.setpoint.q_NB_sp else self.q)
+            if s
+            else None,
             omega_B_cmd_rad_s=self.omega if s else None,
             thrust_cmd=self.setpoint.thrust if self.setpoint else 0.5,
             accel_B_m_s2=(0.0, 0.0, -9.81) if s else None,

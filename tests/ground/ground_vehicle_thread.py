@@ -17,8 +17,15 @@ class VehicleThread:
     The core is touched only by this thread while it runs; tests read it under ``lock``.
     """
 
-    def __init__(self, urls: list[str], vehicle, tick: Callable[[float], None], *,
-                 period_s: float = 1e-3, **gl_kwargs) -> None:
+    def __init__(
+        self,
+        urls: list[str],
+        vehicle,
+        tick: Callable[[float], None],
+        *,
+        period_s: float = 1e-3,
+        **gl_kwargs,
+    ) -> None:
         self.vehicle = vehicle
         self.gl = GroundLink(urls, vehicle, **gl_kwargs)
         self.lock = threading.Lock()

@@ -13,7 +13,10 @@ from controller.vehicle_api import MODE_HOLD, MODE_MISSION, MODE_OFFBOARD, Fligh
 
 NAN = math.nan
 ACCEPTED, DENIED, UNSUPPORTED = (
-    mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED, mav.MAV_RESULT_UNSUPPORTED)
+    mav.MAV_RESULT_ACCEPTED,
+    mav.MAV_RESULT_DENIED,
+    mav.MAV_RESULT_UNSUPPORTED,
+)
 
 
 def test_arm_is_executed_and_acked_to_its_sender(rig):
@@ -24,7 +27,8 @@ def test_arm_is_executed_and_acked_to_its_sender(rig):
     # THEN the core armed once and the ACK (ACCEPTED) is addressed to 245/190
     assert rig.vehicle.count("arm") == 1 and rig.vehicle.armed
     assert [(a.command, a.result, a.target_system, a.target_component) for a in ack] == [
-        (400, ACCEPTED, GCS_SYSID, GCS_COMPID)]
+        (400, ACCEPTED, GCS_SYSID, GCS_COMPID)
+    ]
 
 
 def test_disarm_is_executed(rig):

@@ -38,7 +38,8 @@ def test_ping_requests_are_answered_to_the_sender(rig):
     pong = rig.gcs.of_type("PING", out)
     # THEN the answer carries the same time and seq, addressed to the sender
     assert [(p.time_usec, p.seq, p.target_system, p.target_component) for p in pong] == [
-        (123456, 7, 245, 190)]
+        (123456, 7, 245, 190)
+    ]
 
 
 def test_the_ground_peer_is_counted_while_it_speaks(rig):

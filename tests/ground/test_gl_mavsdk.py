@@ -10,62 +10,29 @@ destroyed and the thread stopped at the end.
 from __future__ import annotations
 
 import math
-import socket
-import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from types import SimpleNamespace
 
 import pytest
 from ground_fakes import SPECS, FakeVehicle, quat_from_euler
-from ground_vehicle_thread import VehicleThread
-from mavsdk import ComponentType, Configuration, Mavsdk
+from ground_mavsdk import mavsdk_on_vehicle_thread, mission_progress, plugins, wait_for
 from mavsdk.autopilot import Autopilot
-from mavsdk.plugins.action import Action
-from mavsdk.plugins.mission_raw import MissionItem, MissionRaw
-from mavsdk.plugins.offboard import Attitude, AttitudeRate, Offboard
-from mavsdk.plugins.param import Param, ParamError
-from mavsdk.plugins.telemetry import FlightMode, Telemetry
+from mavsdk.plugins.mission_raw import MissionItem
+from mavsdk.plugins.offboard import Attitude, AttitudeRate
+from mavsdk.plugins.param import ParamError
+from mavsdk.plugins.telemetry import FlightMode
 from mavsdk.vehicle import Vehicle
 
 from controller.events import MAV_CMD_USER_1, MAV_CMD_USER_3, MAV_FRAME_MISSION
 from controller.vehicle_api import MODE_HOLD, MODE_OFFBOARD
 
 
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_for(pred: Callable[[], bool], timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not pred():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
-        time.sleep(0.01)
-
-
 @pytest.fixture(scope="module")
 def link() -> Iterator[SimpleNamespace]:
-    port = free_udp_port()
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    vt = None
-    try:
-        m.add_any_connection(f"udpin://127.0.0.1:{port}")
-        fake = FakeVehicle(tau_s=0.1)
-        vt = VehicleThread([f"udpout:127.0.0.1:{port}"], fake, fake.step, heartbeat_hz=5.0)
-        vt.start()
-        system = m.first_autopilot(10.0)
-        assert system is not None, "MAVSDK did not discover the vehicle within 10 s"
-        yield SimpleNamespace(
-            m=m, system=system, vt=vt, tel=Telemetry(system), act=Action(system),
-            par=Param(system), mission=MissionRaw(system), offb=Offboard(system),
-        )
-    finally:
-        m.destroy()
-        if vt is not None:
-            vt.stop()
+    fake = FakeVehicle(tau_s=0.1)
+    with mavsdk_on_vehicle_thread(fake, fake.step) as (m, system, vt):
+        yield SimpleNamespace(m=m, system=system, vt=vt, **plugins(system))
 
 
 def core(link, fn):
@@ -135,8 +102,11 @@ def test_mavsdk_arms_and_sees_the_armed_state_and_attitude(link):
     # THEN telemetry shows it armed (from the extra HEARTBEAT) and a level attitude
     wait_for(link.tel.armed, 1.0, "armed in telemetry")
     q0 = link.tel.attitude_quaternion()
-    wait_for(lambda: link.tel.attitude_quaternion().timestamp_us > q0.timestamp_us, 1.0,
-             "fresh ATTITUDE_QUATERNION")
+    wait_for(
+        lambda: link.tel.attitude_quaternion().timestamp_us > q0.timestamp_us,
+        1.0,
+        "fresh ATTITUDE_QUATERNION",
+    )
     q = link.tel.attitude_quaternion()
     e = link.tel.attitude_euler()
     assert (q.w, q.x, q.y, q.z) == (1.0, 0.0, 0.0, 0.0)
@@ -148,21 +118,24 @@ def test_mavsdk_uploads_a_mission_and_follows_its_progress(link):
     # GIVEN three controller events at mission times 0.3, 0.6, 0.9 s (armed anew: time 0)
     link.act.disarm()
     items = [
-        MissionItem(i, MAV_FRAME_MISSION, MAV_CMD_USER_3 if i == 1 else MAV_CMD_USER_1,
-                    1 if i == 0 else 0, 1, 1.0 if i == 1 else 5.0 * i, 0.0, 0.0, 0.0,
-                    300_000 * (i + 1), 0, 0.0, 0)
+        MissionItem(
+            i,
+            MAV_FRAME_MISSION,
+            MAV_CMD_USER_3 if i == 1 else MAV_CMD_USER_1,
+            1 if i == 0 else 0,
+            1,
+            1.0 if i == 1 else 5.0 * i,
+            0.0,
+            0.0,
+            0.0,
+            300_000 * (i + 1),
+            0,
+            0.0,
+            0,
+        )
         for i in range(3)
     ]
-    progress: list[tuple[int, int]] = []
-    done = threading.Event()
-
-    def on_progress(p, _ud):
-        progress.append((p.current, p.total))
-        if p.current == p.total == 3:
-            done.set()
-
-    handle = link.mission.subscribe_mission_progress(on_progress)
-    try:
+    with mission_progress(link.mission, 3) as (done, progress):
         link.mission.upload_mission(items)
         downloaded = link.mission.download_mission()
         link.act.arm()
@@ -170,12 +143,11 @@ def test_mavsdk_uploads_a_mission_and_follows_its_progress(link):
         link.mission.start_mission()
         # THEN MAVSDK's progress (MISSION_ITEM_REACHED / MISSION_CURRENT) climbs to 3 of 3
         assert done.wait(5.0), f"mission progress stuck at {progress}"
-    finally:
-        link.mission.unsubscribe_mission_progress(handle)
     currents = [c for c, total in progress if total == 3]
     assert currents == sorted(currents) and {1, 2, 3} <= set(currents)
     assert [(d.command, d.x, d.param1) for d in downloaded] == [
-        (i.command, i.x, i.param1) for i in items]
+        (i.command, i.x, i.param1) for i in items
+    ]
     assert core(link, lambda v: v.adaptive)  # item 1 switched the adaptation on
 
 
@@ -206,12 +178,17 @@ def test_mavsdk_offboard_rate_set_point_arrives_in_rad_s(link):
     link.offb.start()
     link.offb.set_attitude_rate(AttitudeRate(0.0, 0.0, 45.0, 0.5))
     # THEN the core receives body rates in rad/s and no attitude
-    wait_for(lambda: core(link, lambda v: v.setpoint.omega_B_sp_rad_s is not None), 1.0,
-             "a rate set point at the core")
+    wait_for(
+        lambda: core(link, lambda v: v.setpoint.omega_B_sp_rad_s is not None),
+        1.0,
+        "a rate set point at the core",
+    )
     sp = core(link, lambda v: v.setpoint)
     assert sp.q_NB_sp is None
-    assert all(math.isclose(a, b, abs_tol=1e-6)
-               for a, b in zip(sp.omega_B_sp_rad_s, (0.0, 0.0, math.radians(45.0))))
+    assert all(
+        math.isclose(a, b, abs_tol=1e-6)
+        for a, b in zip(sp.omega_B_sp_rad_s, (0.0, 0.0, math.radians(45.0)))
+    )
 
 
 def test_mavsdk_offboard_stop_goes_to_hold(link):

@@ -10,20 +10,15 @@ by the change a set point makes, the reported estimate by its value.
 from __future__ import annotations
 
 import math
-import socket
-import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from types import SimpleNamespace
 
 import pytest
-from ground_vehicle_thread import VehicleThread
-from mavsdk import ComponentType, Configuration, Mavsdk
-from mavsdk.plugins.action import Action
-from mavsdk.plugins.mission_raw import MissionItem, MissionRaw
-from mavsdk.plugins.offboard import Attitude, Offboard
-from mavsdk.plugins.param import Param
-from mavsdk.plugins.telemetry import FlightMode, Telemetry
+from ground_mavsdk import mavsdk_on_vehicle_thread, mission_progress, plugins, wait_for
+from mavsdk.plugins.mission_raw import MissionItem
+from mavsdk.plugins.offboard import Attitude
+from mavsdk.plugins.telemetry import FlightMode
 
 from controller.events import MAV_CMD_USER_1, MAV_CMD_USER_3, MAV_FRAME_MISSION
 from controller.flight_core import FlightCore
@@ -54,40 +49,13 @@ class Flight:
         return tuple(math.degrees(a) for a in euler_zyx(self.sim.state.q_NB))
 
 
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_for(pred: Callable[[], bool], timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not pred():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
-        time.sleep(0.01)
-
-
 @pytest.fixture(scope="module")
 def flight() -> Iterator[SimpleNamespace]:
-    port = free_udp_port()
     f = Flight()
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    vt = None
     try:
-        m.add_any_connection(f"udpin://127.0.0.1:{port}")
-        vt = VehicleThread([f"udpout:127.0.0.1:{port}"], f.core, f.tick, heartbeat_hz=5.0)
-        vt.start()
-        system = m.first_autopilot(10.0)
-        assert system is not None, "MAVSDK did not discover the vehicle within 10 s"
-        yield SimpleNamespace(
-            f=f, vt=vt, tel=Telemetry(system), act=Action(system), par=Param(system),
-            mission=MissionRaw(system), offb=Offboard(system),
-        )
+        with mavsdk_on_vehicle_thread(f.core, f.tick) as (_m, system, vt):
+            yield SimpleNamespace(f=f, vt=vt, **plugins(system))
     finally:
-        m.destroy()
-        if vt is not None:
-            vt.stop()
         f.sim.close()
 
 
@@ -119,16 +87,7 @@ def test_mavsdk_mission_switches_adaptation_and_steps_the_roll(flight):
         MissionItem(0, MAV_FRAME_MISSION, MAV_CMD_USER_3, 1, 1, 1.0, 0, 0, 0, 200_000, 0, 0, 0),
         MissionItem(1, MAV_FRAME_MISSION, MAV_CMD_USER_1, 0, 1, 5.0, 0, 0, 0, 1_500_000, 0, 0, 0),
     ]
-    done = threading.Event()
-    progress = []
-
-    def on_progress(p, _ud):
-        progress.append((p.current, p.total))
-        if p.current == p.total == 2:
-            done.set()
-
-    handle = flight.mission.subscribe_mission_progress(on_progress)
-    try:
+    with mission_progress(flight.mission, 2) as (done, progress):
         flight.mission.upload_mission(items)
         # WHEN MAVSDK arms (flight and mission time start on the first armed tick) and starts
         # the mission (in this order: MAVSDK's arm() switches a PX4 in MISSION to HOLD first)
@@ -138,11 +97,19 @@ def test_mavsdk_mission_switches_adaptation_and_steps_the_roll(flight):
         wait_for(lambda: locked(flight, mission_time_s) >= 1.2, 3.0, "1.2 s of flight")
         before = locked(flight, lambda f: f.true_euler_deg())  # hovering, before the step
         # THEN both items run (progress 2 of 2), the MRAC is on ...
-        assert done.wait(5.0), (progress, locked(flight, lambda f: (
-            f.core.mode, f.core.sequencer.current, len(f.core.sequencer.items),
-            mission_time_s(f), f.core.adaptive)))
-    finally:
-        flight.mission.unsubscribe_mission_progress(handle)
+        assert done.wait(5.0), (
+            progress,
+            locked(
+                flight,
+                lambda f: (
+                    f.core.mode,
+                    f.core.sequencer.current,
+                    len(f.core.sequencer.items),
+                    mission_time_s(f),
+                    f.core.adaptive,
+                ),
+            ),
+        )
     assert locked(flight, lambda f: f.core.adaptive)
     # ... and after a settling second the plant has rolled by the 5° step
     time.sleep(1.0)

@@ -14,20 +14,17 @@ import math
 import socket
 import subprocess
 import sys
-import threading
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
-from mavsdk import ComponentType, Configuration, Mavsdk
+from ground_mavsdk import free_port, ground_station, mission_progress, plugins, wait_for
 from mavsdk.autopilot import Autopilot
-from mavsdk.plugins.action import Action
-from mavsdk.plugins.mission_raw import MissionItem, MissionRaw
-from mavsdk.plugins.offboard import Attitude, Offboard
-from mavsdk.plugins.param import Param, ParamError
-from mavsdk.plugins.telemetry import FlightMode, Telemetry
+from mavsdk.plugins.mission_raw import MissionItem
+from mavsdk.plugins.offboard import Attitude
+from mavsdk.plugins.param import ParamError
+from mavsdk.plugins.telemetry import FlightMode
 
 from controller.events import MAV_CMD_USER_1, MAV_CMD_USER_3, MAV_FRAME_MISSION
 from controller.parameters import make_param_table
@@ -36,24 +33,12 @@ ROOT = Path(__file__).resolve().parents[2]
 EST_TOL_DEG = 1.0  # the reported estimate vs the attitude set point, after settling
 
 
-def free_port(kind: int) -> int:
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_for(pred: Callable[[], bool], timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not pred():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
-        time.sleep(0.01)
-
-
 def quadhil(*args: str, log: Path) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "missions", *args], cwd=ROOT,
-        stdout=subprocess.DEVNULL, stderr=log.open("w"),
+        [sys.executable, "-m", "missions", *args],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=log.open("w"),
     )
 
 
@@ -71,21 +56,38 @@ def stop(proc: subprocess.Popen) -> None:
 def vehicle(tmp_path_factory) -> Iterator[SimpleNamespace]:
     tmp = tmp_path_factory.mktemp("ground_process")
     hil, api = free_port(socket.SOCK_STREAM), free_port(socket.SOCK_DGRAM)
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    m = ground_station()
     procs: list[subprocess.Popen] = []
     try:
         m.add_any_connection(f"udpin://127.0.0.1:{api}")
-        procs.append(quadhil("vehicle", "--hil", f"tcp:127.0.0.1:{hil}",
-                             "--api", f"udpout:127.0.0.1:{api}", "--max-wall-s", "120",
-                             log=tmp / "vehicle.err"))
+        procs.append(
+            quadhil(
+                "vehicle",
+                "--hil",
+                f"tcp:127.0.0.1:{hil}",
+                "--api",
+                f"udpout:127.0.0.1:{api}",
+                "--max-wall-s",
+                "120",
+                log=tmp / "vehicle.err",
+            )
+        )
         system = m.first_autopilot(15.0)
         assert system is not None, (tmp / "vehicle.err").read_text()[-2000:]
-        procs.append(quadhil("plant", "--hil", f"tcpin:127.0.0.1:{hil}", "--mode", "realtime",
-                             "--duration-s", "120", "--quiet", log=tmp / "plant.err"))
-        yield SimpleNamespace(
-            system=system, tel=Telemetry(system), act=Action(system), par=Param(system),
-            mission=MissionRaw(system), offb=Offboard(system), tmp=tmp,
+        procs.append(
+            quadhil(
+                "plant",
+                "--hil",
+                f"tcpin:127.0.0.1:{hil}",
+                "--mode",
+                "realtime",
+                "--duration-s",
+                "120",
+                "--quiet",
+                log=tmp / "plant.err",
+            )
         )
+        yield SimpleNamespace(system=system, tmp=tmp, **plugins(system))
     finally:
         m.destroy()
         for proc in procs:
@@ -134,15 +136,19 @@ def test_mavsdk_out_of_range_gain_is_refused(vehicle):
 
 def test_mavsdk_arms_and_sees_armed_state_and_attitude(vehicle):
     # GIVEN the plant streaming sensor data
-    wait_for(lambda: not math.isnan(vehicle.tel.attitude_euler().roll_deg), 5.0,
-             "attitude telemetry (sensor data flowing)")
+    wait_for(
+        lambda: not math.isnan(vehicle.tel.attitude_euler().roll_deg),
+        5.0,
+        "attitude telemetry (sensor data flowing)",
+    )
     # WHEN MAVSDK arms
     vehicle.act.arm()
     # THEN telemetry shows the vehicle armed, hovering level (estimate within 2°)
     wait_for(vehicle.tel.armed, 1.0, "armed in telemetry")
     t0 = vehicle.tel.attitude_euler().timestamp_us
-    wait_for(lambda: vehicle.tel.attitude_euler().timestamp_us > t0 + 100_000, 2.0,
-             "fresh ATTITUDE")
+    wait_for(
+        lambda: vehicle.tel.attitude_euler().timestamp_us > t0 + 100_000, 2.0, "fresh ATTITUDE"
+    )
     e = vehicle.tel.attitude_euler()
     assert abs(e.roll_deg) < 2.0 and abs(e.pitch_deg) < 2.0, e
 
@@ -155,25 +161,17 @@ def test_mavsdk_uploads_a_mission_and_follows_its_progress(vehicle):
         MissionItem(0, MAV_FRAME_MISSION, MAV_CMD_USER_3, 1, 1, 1.0, 0, 0, 0, 200_000, 0, 0, 0),
         MissionItem(1, MAV_FRAME_MISSION, MAV_CMD_USER_1, 0, 1, 5.0, 0, 0, 0, 400_000, 0, 0, 0),
     ]
-    done = threading.Event()
-    progress: list[tuple[int, int]] = []
-
-    def on_progress(p, _ud):
-        progress.append((p.current, p.total))
-        if p.current == p.total == 2:
-            done.set()
-
-    handle = vehicle.mission.subscribe_mission_progress(on_progress)
-    try:
+    with mission_progress(vehicle.mission, 2) as (done, progress):
         # WHEN it is uploaded and started
         vehicle.mission.upload_mission(items)
         vehicle.mission.start_mission()
         # THEN MAVSDK's progress reaches 2 of 2 and the roll follows the step
         assert done.wait(5.0), progress
-    finally:
-        vehicle.mission.unsubscribe_mission_progress(handle)
-    wait_for(lambda: abs(vehicle.tel.attitude_euler().roll_deg - 5.0) < EST_TOL_DEG, 2.0,
-             "roll at the 5° mission step")
+    wait_for(
+        lambda: abs(vehicle.tel.attitude_euler().roll_deg - 5.0) < EST_TOL_DEG,
+        2.0,
+        "roll at the 5° mission step",
+    )
 
 
 def test_mavsdk_offboard_attitude_is_followed_then_hold(vehicle):
@@ -186,9 +184,14 @@ def test_mavsdk_offboard_attitude_is_followed_then_hold(vehicle):
     vehicle.offb.start()
     # THEN the vehicle is in OFFBOARD and its attitude settles on the set point
     wait_for(lambda: vehicle.tel.flight_mode() == FlightMode.OFFBOARD, 1.0, "OFFBOARD")
-    wait_for(lambda: abs(vehicle.tel.attitude_euler().pitch_deg + 6.0) < EST_TOL_DEG
-             and abs(vehicle.tel.attitude_euler().roll_deg) < EST_TOL_DEG, 2.0,
-             "attitude at the offboard set point")
+    wait_for(
+        lambda: (
+            abs(vehicle.tel.attitude_euler().pitch_deg + 6.0) < EST_TOL_DEG
+            and abs(vehicle.tel.attitude_euler().roll_deg) < EST_TOL_DEG
+        ),
+        2.0,
+        "attitude at the offboard set point",
+    )
     # AND stopping offboard leaves it in HOLD
     vehicle.offb.stop()
     wait_for(lambda: vehicle.tel.flight_mode() == FlightMode.HOLD, 1.0, "HOLD")

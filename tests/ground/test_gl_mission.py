@@ -30,8 +30,23 @@ def item(seq: int, event=None, *, fields=None, frame=2, as_int=True, current=Non
     cmd, p1, p2, p3, p4, x, y, z = f
     cls = mav.MAVLink_mission_item_int_message if as_int else mav.MAVLink_mission_item_message
     cur = (1 if seq == 0 else 0) if current is None else current
-    return cls(1, 1, seq, frame, cmd, cur, 1, p1, p2, p3, p4,
-               x if as_int else float(x), y if as_int else float(y), z, 0)
+    return cls(
+        1,
+        1,
+        seq,
+        frame,
+        cmd,
+        cur,
+        1,
+        p1,
+        p2,
+        p3,
+        p4,
+        x if as_int else float(x),
+        y if as_int else float(y),
+        z,
+        0,
+    )
 
 
 def upload(rig, items: list, *, answer=True) -> list:
@@ -62,7 +77,11 @@ def test_upload_requests_every_item_and_loads_the_events(rig):
     assert [e.t_us for e in got] == [e.t_us for e in EVENTS]
     assert math.isclose(got[0].amplitude_rad, EVENTS[0].amplitude_rad, rel_tol=1e-6)
     assert (got[0].width_us, got[0].count, got[0].gap_us, got[0].alternate) == (
-        350_000, 4, 1_000_000, True)
+        350_000,
+        4,
+        1_000_000,
+        True,
+    )
     assert got[1].enabled and math.isclose(got[3].height_m, 2.0)
 
 
@@ -170,8 +189,8 @@ def test_download_gives_back_the_uploaded_items(rig):
     got = []
     for seq in range(count):
         got += rig.gcs.of_type(
-            "MISSION_ITEM_INT",
-            rig.exchange(mav.MAVLink_mission_request_int_message(1, 1, seq, 0)))
+            "MISSION_ITEM_INT", rig.exchange(mav.MAVLink_mission_request_int_message(1, 1, seq, 0))
+        )
     # THEN the items equal the uploaded ones (command, params, x, z), item 0 current
     assert count == 4
     fields = ("command", "frame", "param1", "param2", "param3", "param4", "x", "z")
@@ -187,8 +206,7 @@ def test_clear_all_clears_the_mission(rig):
     out = rig.exchange(mav.MAVLink_mission_clear_all_message(1, 1, 0))
     # THEN ACCEPTED, the core's mission is empty and MISSION_CURRENT says NO_MISSION
     assert mission_acks(out) == [mav.MAV_MISSION_ACCEPTED] and rig.vehicle.events == []
-    assert rig.gcs.of_type("MISSION_CURRENT", out)[-1].mission_state == \
-        mav.MISSION_STATE_NO_MISSION
+    assert rig.gcs.of_type("MISSION_CURRENT", out)[-1].mission_state == mav.MISSION_STATE_NO_MISSION
 
 
 def test_set_current_answers_with_mission_current(rig):

@@ -34,8 +34,10 @@ def test_rate_form_reaches_the_core_as_a_rate_set_point(rig):
     sp = rig.vehicle.setpoints[-1]
     # THEN the core gets the rates and no attitude
     assert sp.q_NB_sp is None
-    assert all(math.isclose(a, b, abs_tol=1e-7)
-               for a, b in zip(sp.omega_B_sp_rad_s, (0.1, -0.2, math.radians(45))))
+    assert all(
+        math.isclose(a, b, abs_tol=1e-7)
+        for a, b in zip(sp.omega_B_sp_rad_s, (0.1, -0.2, math.radians(45)))
+    )
 
 
 def test_rate_form_with_an_ignored_axis_is_refused(rig):

@@ -50,8 +50,10 @@ def test_request_list_is_spread_over_service_calls(rig_factory):
 
 def test_int_parameters_travel_bytewise_and_floats_as_real32(rig):
     # GIVEN PULSE_COUNT = 4 (int) and ATT_P_ROLL = 6.5 (float)
-    pv = {p.param_id: p for p in values(rig.exchange(
-        mav.MAVLink_param_request_list_message(1, 1), seconds=0.02))}
+    pv = {
+        p.param_id: p
+        for p in values(rig.exchange(mav.MAVLink_param_request_list_message(1, 1), seconds=0.02))
+    }
     # THEN the int's float carries the bit pattern of int32 4 (5.6e-45), type INT32
     assert pv["PULSE_COUNT"].param_type == INT32
     assert struct.pack("<f", pv["PULSE_COUNT"].param_value) == struct.pack("<i", 4)
@@ -60,12 +62,10 @@ def test_int_parameters_travel_bytewise_and_floats_as_real32(rig):
 
 def test_read_by_name_and_by_index(rig):
     # GIVEN the table
-    by_name = values(rig.exchange(
-        mav.MAVLink_param_request_read_message(1, 1, b"MRAC_GAMMA", -1)))
+    by_name = values(rig.exchange(mav.MAVLink_param_request_read_message(1, 1, b"MRAC_GAMMA", -1)))
     by_index = values(rig.exchange(mav.MAVLink_param_request_read_message(1, 1, b"", 1)))
     # THEN by name gives MRAC_GAMMA at its index; by index 1 gives RATE_P_ROLL
-    assert [(p.param_id, p.param_index, p.param_value) for p in by_name] == [
-        ("MRAC_GAMMA", 2, 0.5)]
+    assert [(p.param_id, p.param_index, p.param_value) for p in by_name] == [("MRAC_GAMMA", 2, 0.5)]
     assert [p.param_id for p in by_index] == ["RATE_P_ROLL"]
 
 

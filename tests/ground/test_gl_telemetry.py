@@ -144,8 +144,12 @@ def test_sys_status_shows_no_sensor_before_sensor_data(rig_factory):
     rig = rig_factory(vehicle=FakeVehicle(sensors=False))
     st = rig.gcs.of_type("SYS_STATUS", rig.run(1.0))[-1]
     # THEN gyro, accel, mag and baro are not present
-    sensors = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-               | mav.MAV_SYS_STATUS_SENSOR_3D_MAG | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE)
+    sensors = (
+        mav.MAV_SYS_STATUS_SENSOR_3D_GYRO
+        | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+        | mav.MAV_SYS_STATUS_SENSOR_3D_MAG
+        | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    )
     assert st.onboard_control_sensors_present & sensors == 0
     assert st.onboard_control_sensors_health & sensors == 0
 
@@ -153,8 +157,12 @@ def test_sys_status_shows_no_sensor_before_sensor_data(rig_factory):
 def test_sys_status_shows_sensors_present_enabled_healthy_with_data(rig):
     # GIVEN a vehicle with gyro, accel, mag and baro data and the HIL link up
     st = rig.gcs.of_type("SYS_STATUS", rig.run(1.0))[-1]
-    sensors = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-               | mav.MAV_SYS_STATUS_SENSOR_3D_MAG | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE)
+    sensors = (
+        mav.MAV_SYS_STATUS_SENSOR_3D_GYRO
+        | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+        | mav.MAV_SYS_STATUS_SENSOR_3D_MAG
+        | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    )
     # THEN the four are present, enabled and healthy; battery reported unknown
     for field in ("present", "enabled", "health"):
         assert getattr(st, f"onboard_control_sensors_{field}") & sensors == sensors, field
@@ -238,9 +246,12 @@ def test_request_message_autopilot_version_advertises_bytewise_params(rig):
     assert acks(out, 512) == [0]
     av = rig.gcs.of_type("AUTOPILOT_VERSION", out)
     assert len(av) == 1
-    caps = (mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT
-            | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
-            | mav.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET)
+    caps = (
+        mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+        | mav.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+    )
     assert av[0].capabilities & caps == caps
     assert not av[0].capabilities & mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
 
@@ -313,4 +324,5 @@ def test_messages_with_an_id_field_arrive_as_themselves(rig):
     # THEN they arrive under their own message ids and every HEARTBEAT is the vehicle's own
     assert rig.gcs.of_type("HIGHRES_IMU", out) and len(rig.gcs.of_type("STATUSTEXT")) == 3
     assert {(h.type, h.autopilot) for h in rig.gcs.of_type("HEARTBEAT")} == {
-        (mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4)}
+        (mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4)
+    }

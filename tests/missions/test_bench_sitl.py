@@ -4,29 +4,17 @@ from __future__ import annotations
 
 import json
 import os
-from pathlib import Path
+
+from mission_helpers import child_pids
 
 from missions import bench_sitl
-
-
-def _children() -> set[int]:
-    me = os.getpid()
-    out = set()
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == me:
-            out.add(int(stat.parent.name))
-    return out
 
 
 def test_two_process_flight_reports_each_processs_own_peak_memory(tmp_path):
     # GIVEN a 1 s lockstep mission of the bench
     mission = tmp_path / "m.toml"
     mission.write_text(bench_sitl._mission_text(1.0))
-    before = _children()
+    before = child_pids(os.getpid())
     # WHEN plant and vehicle fly it as two processes over UDP
     s = bench_sitl._fly_two_processes(mission, tmp_path, False, 120.0)
     # THEN the flight ran to its end, both wrote their logs, each reported its own peak
@@ -38,4 +26,4 @@ def test_two_process_flight_reports_each_processs_own_peak_memory(tmp_path):
     assert s["vehicle_rss_mb"] == vehicle["peak_rss_mb"]
     assert s["plant_rss_mb"] == s["peak_rss_mb"]
     assert 10.0 < s["vehicle_rss_mb"] < 300.0 and 10.0 < s["plant_rss_mb"] < 300.0
-    assert _children() <= before
+    assert child_pids(os.getpid()) <= before

@@ -18,8 +18,7 @@ from missions.runner import RunOptions, run_mission
 
 def _fly(tmp_path_factory, name: str) -> dict:
     out = tmp_path_factory.mktemp(name)
-    result = run_mission(load_mission(name), RunOptions(out_dir=out, progress=None,
-                                                        gcs_url=None))
+    result = run_mission(load_mission(name), RunOptions(out_dir=out, progress=None, gcs_url=None))
     return result.metrics
 
 

@@ -41,18 +41,32 @@ def _telemetry(t, true_q, cmd_q, ref_q, adaptive=None) -> Telemetry:
 
 def _mission(plant_events=(), controller_events=(), adaptive=False) -> Mission:
     return Mission(
-        name="synthetic", duration_s=10.0, seed=0, mode="lockstep", link="memory",
-        start="hover", start_height_m=1.5, rate_hz=1000, geometry="paper",
-        estimator="filter", policy="strict", law="paper", vehicle={}, sensors={}, design={},
-        controller={"ADAPTIVE": int(adaptive)}, plant_events=tuple(plant_events),
+        name="synthetic",
+        duration_s=10.0,
+        seed=0,
+        mode="lockstep",
+        link="memory",
+        start="hover",
+        start_height_m=1.5,
+        rate_hz=1000,
+        geometry="paper",
+        estimator="filter",
+        policy="strict",
+        law="paper",
+        vehicle={},
+        sensors={},
+        design={},
+        controller={"ADAPTIVE": int(adaptive)},
+        plant_events=tuple(plant_events),
         controller_events=tuple(controller_events),
     )
 
 
 def _second_order(t: np.ndarray, zeta: float, wn: float) -> np.ndarray:
     wd = wn * math.sqrt(1 - zeta**2)
-    y = 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / math.sqrt(1 - zeta**2)
-                                      * np.sin(wd * t))
+    y = 1 - np.exp(-zeta * wn * t) * (
+        np.cos(wd * t) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * t)
+    )
     return np.where(t >= 0, y, 0.0)
 
 
@@ -104,8 +118,9 @@ def test_payload_offset_is_the_mean_roll_and_pitch_after_settling():
     (ev,) = m["payload_events"]
     assert ev["offset_roll_deg"] == pytest.approx(3.0, abs=1e-6)
     assert ev["offset_pitch_deg"] == pytest.approx(-2.0, abs=1e-6)
-    assert ev["tilt_deg"] == pytest.approx(math.degrees(math.acos(
-        math.cos(math.radians(3)) * math.cos(math.radians(2)))), abs=1e-6)
+    assert ev["tilt_deg"] == pytest.approx(
+        math.degrees(math.acos(math.cos(math.radians(3)) * math.cos(math.radians(2)))), abs=1e-6
+    )
 
 
 def test_time_to_tilt_below_one_degree_after_the_switch_matches_the_decay():

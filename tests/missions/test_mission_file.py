@@ -54,7 +54,11 @@ def test_events_are_split_between_plant_and_controller_in_integer_microseconds()
     pulses, switch = m.controller_events
     assert isinstance(pulses, RollPulses) and isinstance(switch, AdaptationSwitch)
     assert (pulses.t_us, pulses.width_us, pulses.gap_us, pulses.count) == (
-        1_000_000, 350_000, 1_000_000, 2)
+        1_000_000,
+        350_000,
+        1_000_000,
+        2,
+    )
     assert pulses.amplitude_rad == pytest.approx(math.radians(20.0), rel=1e-7)
     assert pulses.alternate is True  # the default
 
@@ -62,7 +66,13 @@ def test_events_are_split_between_plant_and_controller_in_integer_microseconds()
 def test_defaults_are_filled_in():
     m = parse_mission(GOOD)
     assert (m.mode, m.link, m.start, m.start_height_m, m.rate_hz, m.law) == (
-        "lockstep", "udp", "hover", 1.5, 1000, "paper")
+        "lockstep",
+        "udp",
+        "hover",
+        1.5,
+        1000,
+        "paper",
+    )
 
 
 def test_the_mission_as_run_loads_back_to_the_same_mission():

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 from bad_missions import BAD
+from mission_helpers import child_pids
 
 from missions.mission_file import parse_mission
 from missions.runner import RunOptions, run_mission
@@ -52,8 +53,9 @@ enabled = true
 
 def _run(tmp_path: Path, name: str, text: str = SHORT, **options):
     mission = parse_mission(text, source=f"{name}.toml")
-    return run_mission(mission, RunOptions(out_dir=tmp_path / name, progress=None, gcs_url=None,
-                                           **options))
+    return run_mission(
+        mission, RunOptions(out_dir=tmp_path / name, progress=None, gcs_url=None, **options)
+    )
 
 
 @pytest.fixture(scope="module")
@@ -74,8 +76,11 @@ def test_a_udp_run_writes_every_output_of_design_7(udp_run):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["real_time_factor"] > 0 and len(metrics["steps"]) == 4
     assert metrics["link_counters"]["plant"]["missing_replies"] == 0
-    assert {p.name for p in result.plots} >= {"attitude.png", "roll_closeup.png",
-                                              "adaptive_estimates.png"}
+    assert {p.name for p in result.plots} >= {
+        "attitude.png",
+        "roll_closeup.png",
+        "adaptive_estimates.png",
+    }
     again = parse_mission((out / "mission.toml").read_text())
     assert again.controller["ATT_KQ"] == 280.0
     assert _tlog_count(out / "flight.tlog", "HIL_SENSOR") >= 3000
@@ -98,7 +103,8 @@ def test_the_same_lockstep_mission_twice_over_udp_gives_identical_telemetry(tmp_
     again = _run(tmp_path, "again")
     # THEN the telemetry files are byte-identical
     assert (again.out_dir / "telemetry.csv").read_bytes() == (
-        udp_run.out_dir / "telemetry.csv").read_bytes()
+        udp_run.out_dir / "telemetry.csv"
+    ).read_bytes()
 
 
 @pytest.mark.parametrize("link", ["tcp", "serial"])
@@ -107,7 +113,8 @@ def test_tcp_and_serial_runs_fly_the_same_flight_as_udp(tmp_path, udp_run, link)
     # is the UDP flight bit for bit: lockstep makes the transport irrelevant
     other = _run(tmp_path, link, link=link)
     assert (other.out_dir / "telemetry.csv").read_bytes() == (
-        udp_run.out_dir / "telemetry.csv").read_bytes()
+        udp_run.out_dir / "telemetry.csv"
+    ).read_bytes()
 
 
 def test_the_memory_link_flies_the_same_flight_as_udp(tmp_path, udp_run):
@@ -115,21 +122,8 @@ def test_the_memory_link_flies_the_same_flight_as_udp(tmp_path, udp_run):
     # THEN the same flight as over UDP, where they travelled as PARAM_SET and mission items
     mem = _run(tmp_path, "memory", link="memory")
     assert (mem.out_dir / "telemetry.csv").read_bytes() == (
-        udp_run.out_dir / "telemetry.csv").read_bytes()
-
-
-def _children(pid: int) -> list[int]:
-    out = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                stat = (entry / "stat").read_text()
-            except OSError:
-                continue
-            ppid = int(stat.rsplit(")", 1)[1].split()[1])
-            if ppid == pid:
-                out.append(int(entry.name))
-    return out
+        udp_run.out_dir / "telemetry.csv"
+    ).read_bytes()
 
 
 def test_a_run_killed_with_sigkill_leaves_a_readable_tlog_and_no_processes(tmp_path):
@@ -138,9 +132,22 @@ def test_a_run_killed_with_sigkill_leaves_a_readable_tlog_and_no_processes(tmp_p
     mission.write_text(SHORT.replace("duration_s = 3.0", "duration_s = 30.0"))
     out = tmp_path / "killed"
     runner = subprocess.Popen(
-        [sys.executable, "-m", "missions.cli", "run", str(mission), "--out", str(out),
-         "--quiet", "--gcs", ""], cwd=ROOT, stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL)
+        [
+            sys.executable,
+            "-m",
+            "missions.cli",
+            "run",
+            str(mission),
+            "--out",
+            str(out),
+            "--quiet",
+            "--gcs",
+            "",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         deadline = time.monotonic() + 60
         tlog = out / "flight.tlog"
@@ -148,15 +155,18 @@ def test_a_run_killed_with_sigkill_leaves_a_readable_tlog_and_no_processes(tmp_p
             assert runner.poll() is None, "the runner ended before it could be killed"
             assert time.monotonic() < deadline, "no tlog growing within 60 s"
             time.sleep(0.05)
-        children = _children(runner.pid)
+        children = child_pids(runner.pid)
         assert children, "the runner has no plant / vehicle processes"
         # WHEN the runner is killed with SIGKILL part-way
         runner.send_signal(signal.SIGKILL)
         runner.wait(10)
         # THEN its plant and vehicle die with it
         deadline = time.monotonic() + 10
-        while any(Path(f"/proc/{c}").exists() and "Z" not in
-                  Path(f"/proc/{c}/stat").read_text().split()[2] for c in children):
+        while any(
+            Path(f"/proc/{c}").exists()
+            and "Z" not in Path(f"/proc/{c}/stat").read_text().split()[2]
+            for c in children
+        ):
             assert time.monotonic() < deadline, "plant / vehicle survived the runner"
             time.sleep(0.05)
     finally:
@@ -171,12 +181,16 @@ def test_a_run_killed_with_sigkill_leaves_a_readable_tlog_and_no_processes(tmp_p
 
 def test_an_invalid_mission_fails_before_any_process_starts(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text("[mission]\nduration_s = 5.0\nlink = \"pigeon\"\n")
+    bad.write_text('[mission]\nduration_s = 5.0\nlink = "pigeon"\n')
     out = tmp_path / "never"
     t0 = time.monotonic()
     proc = subprocess.run(
         [sys.executable, "-m", "missions.cli", "run", str(bad), "--out", str(out)],
-        cwd=ROOT, capture_output=True, text=True, timeout=60)
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 2
     assert "bad.toml" in proc.stderr and "link" in proc.stderr and "'pigeon'" in proc.stderr
     assert not out.exists(), "outputs were started for an invalid mission"

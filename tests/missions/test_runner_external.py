@@ -41,8 +41,13 @@ enabled = true
 
 def _start(*argv: str, log: Path) -> subprocess.Popen:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.Popen([sys.executable, "-m", "missions.cli", *argv], cwd=ROOT, env=env,
-                            stdout=open(log, "w"), stderr=subprocess.STDOUT)
+    return subprocess.Popen(
+        [sys.executable, "-m", "missions.cli", *argv],
+        cwd=ROOT,
+        env=env,
+        stdout=open(log, "w"),
+        stderr=subprocess.STDOUT,
+    )
 
 
 def _stop(proc: subprocess.Popen) -> None:
@@ -66,14 +71,28 @@ def test_flying_a_running_plant_logs_the_plant_as_the_vehicle_sees_it(tmp_path):
     mission_file = tmp_path / "m.toml"
     mission_file.write_text(MISSION)
     port = free_port(socket.SOCK_STREAM)
-    plant = _start("plant", "--hil", f"tcpin:127.0.0.1:{port}", "--mission", str(mission_file),
-                   "--log", str(tmp_path / "own_plant.csv"), "--quiet",
-                   log=tmp_path / "plant.out")
+    plant = _start(
+        "plant",
+        "--hil",
+        f"tcpin:127.0.0.1:{port}",
+        "--mission",
+        str(mission_file),
+        "--log",
+        str(tmp_path / "own_plant.csv"),
+        "--quiet",
+        log=tmp_path / "plant.out",
+    )
     try:
         # WHEN the runner flies it with `--plant tcp:...` (it starts only the vehicle)
-        result = run_mission(parse_mission(MISSION, source="m.toml"),
-                             RunOptions(out_dir=tmp_path / "run", progress=None, gcs_url=None,
-                                        plant_url=f"tcp:127.0.0.1:{port}"))
+        result = run_mission(
+            parse_mission(MISSION, source="m.toml"),
+            RunOptions(
+                out_dir=tmp_path / "run",
+                progress=None,
+                gcs_url=None,
+                plant_url=f"tcp:127.0.0.1:{port}",
+            ),
+        )
         plant.wait(30)
     finally:
         _stop(plant)
@@ -96,15 +115,29 @@ def test_flying_a_running_vehicle_rebuilds_its_side_from_its_telemetry(tmp_path)
     # GIVEN a vehicle started by hand (its own log as the reference), dialing a plant's port
     hil = free_port(socket.SOCK_STREAM)
     api = free_port()
-    vehicle = _start("vehicle", "--hil", f"tcp:127.0.0.1:{hil}", "--api",
-                     f"udpout:127.0.0.1:{api}", "--log", str(tmp_path / "own_vehicle.csv"),
-                     log=tmp_path / "vehicle.out")
+    vehicle = _start(
+        "vehicle",
+        "--hil",
+        f"tcp:127.0.0.1:{hil}",
+        "--api",
+        f"udpout:127.0.0.1:{api}",
+        "--log",
+        str(tmp_path / "own_vehicle.csv"),
+        log=tmp_path / "vehicle.out",
+    )
     try:
         # WHEN the runner flies the mission in real time with `--vehicle udpin://...`
-        result = run_mission(parse_mission(MISSION, source="m.toml"),
-                             RunOptions(out_dir=tmp_path / "run", progress=None, gcs_url=None,
-                                        vehicle_url=f"udpin://127.0.0.1:{api}",
-                                        hil_url=f"tcpin:127.0.0.1:{hil}", realtime=True))
+        result = run_mission(
+            parse_mission(MISSION, source="m.toml"),
+            RunOptions(
+                out_dir=tmp_path / "run",
+                progress=None,
+                gcs_url=None,
+                vehicle_url=f"udpin://127.0.0.1:{api}",
+                hil_url=f"tcpin:127.0.0.1:{hil}",
+                realtime=True,
+            ),
+        )
     finally:
         _stop(vehicle)
     assert result.metrics["ticks"] >= 2990

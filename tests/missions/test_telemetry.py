@@ -18,8 +18,10 @@ def test_libm_euler_angles_equal_the_flight_core_conversion_bit_for_bit():
     # GIVEN random unit quaternions, some near the ZYX singularity (pitch ±90°)
     rng = np.random.default_rng(4)
     q = rng.standard_normal((2000, 4))
-    q[:20] = [(math.cos(0.25 * math.pi), 0.0, math.sin(0.25 * math.pi) * s, 1e-9)
-              for s in np.linspace(-1.0, 1.0, 20)]
+    q[:20] = [
+        (math.cos(0.25 * math.pi), 0.0, math.sin(0.25 * math.pi) * s, 1e-9)
+        for s in np.linspace(-1.0, 1.0, 20)
+    ]
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     # WHEN converted as a whole array
     got = euler_zyx_deg_libm(q)
