@@ -14,6 +14,8 @@ from collections.abc import Sequence
 
 from controller.events import AdaptationSwitch, ControllerEvent
 from controller.param_table import ParamSpec, ParamTable
+from controller.quat import from_euler_zyx as quat_from_euler  # noqa: F401 (the tests' import)
+from controller.quat import mul, normalize
 from controller.vehicle_api import (
     MODE_HOLD,
     MODE_MISSION,
@@ -37,22 +39,6 @@ SPECS = (
 SUPPORTED_MODES = (MODE_STABILIZED, MODE_MISSION, MODE_HOLD, MODE_OFFBOARD)
 
 
-def quat_mul(a: Quat, b: Quat) -> Quat:
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
-
-
-def normalize(q: Quat) -> Quat:
-    n = math.sqrt(sum(c * c for c in q))
-    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
-
-
 def slerp(a: Quat, b: Quat, s: float) -> Quat:
     dot = sum(x * y for x, y in zip(a, b))
     if dot < 0.0:
@@ -63,19 +49,6 @@ def slerp(a: Quat, b: Quat, s: float) -> Quat:
     sa, sb = math.sin((1 - s) * theta), math.sin(s * theta)
     st = math.sin(theta)
     return normalize(tuple((sa * x + sb * y) / st for x, y in zip(a, b)))
-
-
-def quat_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
-    """ZYX Euler angles [rad] -> body->NED quaternion (w, x, y, z)."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
 
 
 class FakeVehicle:
@@ -106,13 +79,13 @@ class FakeVehicle:
         sp = self.setpoint if self.mode == MODE_OFFBOARD else None
         if sp is not None and sp.q_NB_sp is not None:
             q_new = slerp(self.q, sp.q_NB_sp, 1.0 - math.exp(-dt_s / self.tau_s))
-            dq = quat_mul((self.q[0], -self.q[1], -self.q[2], -self.q[3]), q_new)
+            dq = mul((self.q[0], -self.q[1], -self.q[2], -self.q[3]), q_new)
             self.omega = tuple(2.0 * c / dt_s for c in dq[1:])
             self.q = q_new
         elif sp is not None and sp.omega_B_sp_rad_s is not None:
             a = 1.0 - math.exp(-dt_s / self.tau_s)
             self.omega = tuple(w + a * (ws - w) for w, ws in zip(self.omega, sp.omega_B_sp_rad_s))
-            dq = quat_mul(self.q, (0.0, *self.omega))
+            dq = mul(self.q, (0.0, *self.omega))
             self.q = normalize(tuple(c + 0.5 * dt_s * d for c, d in zip(self.q, dq)))
         else:
             self.omega = (0.0, 0.0, 0.0)
