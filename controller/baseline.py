@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from controller.quat import HystereticSwitch, Quat, Vec3, log_v, positive
+from controller.quat import HystereticSwitch, Quat, Vec3, command_in_body, log_v, positive
 
 
 class AttitudeLaw(Protocol):
@@ -71,28 +71,9 @@ class PaperBaseline:
 
     def torque(self, q: Quat, omega_B: Vec3, q_c: Quat, omega_c_C: Vec3,
                omega_c_dot_C: Vec3) -> Vec3:
-        cw, cx, cy, cz = q_c
-        qw, qx, qy, qz = q
-        # (14) q_e = q̄_c ⊗ q
-        ew = cw * qw + cx * qx + cy * qy + cz * qz
-        ex = cw * qx - cx * qw - cy * qz + cz * qy
-        ey = cw * qy + cx * qz - cy * qw - cz * qx
-        ez = cw * qz - cx * qy + cy * qx - cz * qw
-        # R_BC v = ρ(q_e)ᵀ v = v − 2 e0 (ε × v) + 2 ε × (ε × v)  (sign of q_e irrelevant)
-        vx, vy, vz = omega_c_C
-        tx = 2.0 * (ey * vz - ez * vy)
-        ty = 2.0 * (ez * vx - ex * vz)
-        tz = 2.0 * (ex * vy - ey * vx)
-        bcx = vx - ew * tx + (ey * tz - ez * ty)
-        bcy = vy - ew * ty + (ez * tx - ex * tz)
-        bcz = vz - ew * tz + (ex * ty - ey * tx)
-        vx, vy, vz = omega_c_dot_C
-        tx = 2.0 * (ey * vz - ez * vy)
-        ty = 2.0 * (ez * vx - ex * vz)
-        tz = 2.0 * (ex * vy - ey * vx)
-        adx = vx - ew * tx + (ey * tz - ez * ty)
-        ady = vy - ew * ty + (ez * tx - ex * tz)
-        adz = vz - ew * tz + (ex * ty - ey * tx)
+        # (14) q_e = q̄_c ⊗ q; R_BC ᶜω_C and R_BC ᶜω̇_C
+        ew, ex, ey, ez, bcx, bcy, bcz, adx, ady, adz = command_in_body(
+            q, q_c, omega_c_C, omega_c_dot_C)
         qe = (ew, ex, ey, ez)
         qe = self.switch.apply(qe) if self.switch is not None else positive(qe)
         lx, ly, lz = log_v(qe)

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from controller.law_common import check_finite
 from controller.param_table import ParamSpec
 from controller.params import DesignParams
-from controller.quat import Quat, Vec3
+from controller.quat import Quat, Vec3, command_in_body
 
 DEFAULT_WN_RAD_S = 12.25  # √(k_q / 2) with the paper's k_q = 300 1/s²
 DEFAULT_ZETA = 0.694  # k_ω / (2 ω_n) with the paper's k_ω = 17 1/s
@@ -108,28 +108,9 @@ class LeeGeometric:
     def torque(self, q: Quat, omega_B: Vec3, q_c: Quat, omega_c_C: Vec3,
                omega_c_dot_C: Vec3) -> Vec3:
         """M [N m, body FRD] for the estimate (q, ω) and the command (q_c, ᶜω_c, ᶜω̇_c)."""
-        cw, cx, cy, cz = q_c
-        qw, qx, qy, qz = q
-        # q_e = q̄_c ⊗ q: R_dᵀ R = ρ(q_e)
-        ew = cw * qw + cx * qx + cy * qy + cz * qz
-        ex = cw * qx - cx * qw - cy * qz + cz * qy
-        ey = cw * qy + cx * qz - cy * qw - cz * qx
-        ez = cw * qz - cx * qy + cy * qx - cz * qw
-        # ᴮω_C = Rᵀ R_d Ω_d = ρ(q_e)ᵀ ᶜω_c, and likewise ᶜω̇_c
-        vx, vy, vz = omega_c_C
-        tx = 2.0 * (ey * vz - ez * vy)
-        ty = 2.0 * (ez * vx - ex * vz)
-        tz = 2.0 * (ex * vy - ey * vx)
-        bcx = vx - ew * tx + (ey * tz - ez * ty)
-        bcy = vy - ew * ty + (ez * tx - ex * tz)
-        bcz = vz - ew * tz + (ex * ty - ey * tx)
-        vx, vy, vz = omega_c_dot_C
-        tx = 2.0 * (ey * vz - ez * vy)
-        ty = 2.0 * (ez * vx - ex * vz)
-        tz = 2.0 * (ex * vy - ey * vx)
-        adx = vx - ew * tx + (ey * tz - ez * ty)
-        ady = vy - ew * ty + (ez * tx - ex * tz)
-        adz = vz - ew * tz + (ex * ty - ey * tx)
+        # q_e = q̄_c ⊗ q: R_dᵀ R = ρ(q_e); ᴮω_C = Rᵀ R_d Ω_d = ρ(q_e)ᵀ ᶜω_c, likewise ᶜω̇_c
+        ew, ex, ey, ez, bcx, bcy, bcz, adx, ady, adz = command_in_body(
+            q, q_c, omega_c_C, omega_c_dot_C)
         # e_R = ½(ρ(q_e) − ρ(q_e)ᵀ)^∨ = 2 e0 ε
         s = 2.0 * ew
         rx, ry, rz = s * ex, s * ey, s * ez

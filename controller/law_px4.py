@@ -71,7 +71,7 @@ from controller.allocation import mixer_matrix
 from controller.law_common import check_finite, torque_authority
 from controller.param_table import ParamSpec
 from controller.params import DesignParams, RotorGeometry
-from controller.quat import Quat, Vec3
+from controller.quat import Quat, Vec3, command_in_body
 
 TORQUE_NORMS = ("authority", "px4")  # PX4_TQ_NORM 0, 1
 I_FACTOR_RATE_RAD_S = math.radians(400.0)  # PX4's i_factor reference rate error
@@ -474,20 +474,8 @@ class Px4Cascade:
     def torque(self, q: Quat, omega_B: Vec3, q_c: Quat, omega_c_C: Vec3,
                omega_c_dot_C: Vec3) -> Vec3:
         """τ_b [N m, body FRD]; ω̇_c is unused (PX4 has no acceleration feed-forward)."""
-        cw, cx, cy, cz = q_c
-        qw, qx, qy, qz = q
         # feed-forward R_BC ᶜω_c with q_e = q̄_c ⊗ q (14)
-        ew = cw * qw + cx * qx + cy * qy + cz * qz
-        ex = cw * qx - cx * qw - cy * qz + cz * qy
-        ey = cw * qy + cx * qz - cy * qw - cz * qx
-        ez = cw * qz - cx * qy + cy * qx - cz * qw
-        vx, vy, vz = omega_c_C
-        tx = 2.0 * (ey * vz - ez * vy)
-        ty = 2.0 * (ez * vx - ex * vz)
-        tz = 2.0 * (ex * vy - ey * vx)
-        ff = (vx - ew * tx + (ey * tz - ez * ty),
-              vy - ew * ty + (ez * tx - ex * tz),
-              vz - ew * tz + (ex * ty - ey * tx))
+        ff = command_in_body(q, q_c, omega_c_C, omega_c_dot_C)[4:7]
         sp = self.attitude.update(q, q_c, ff)
         tn = self.rate.update(omega_B, sp)
         self.rate_sp = sp

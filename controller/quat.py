@@ -115,6 +115,36 @@ def rotate_inv(q: Quat, v: Vec3) -> Vec3:
 
 
 # -- logarithm and exponential ------------------------------------------------------------
+def command_in_body(q: Quat, q_c: Quat, a_C: Vec3, b_C: Vec3) -> tuple[float, ...]:
+    """The error quaternion (14) q_e = q̄_c ⊗ q (B -> C) and two command-frame vectors
+    rotated into the body, R_BC v = ρ(q_e)ᵀ v = v − 2 e0 (ε × v) + 2 ε × (ε × v) (sign of
+    q_e irrelevant): the flat tuple (e0, e1, e2, e3, (R_BC a)xyz, (R_BC b)xyz), for the control
+    laws' ᶜω_C and ᶜω̇_C. Written out in floats: it runs every tick."""
+    cw, cx, cy, cz = q_c
+    qw, qx, qy, qz = q
+    ew = cw * qw + cx * qx + cy * qy + cz * qz
+    ex = cw * qx - cx * qw - cy * qz + cz * qy
+    ey = cw * qy + cx * qz - cy * qw - cz * qx
+    ez = cw * qz - cx * qy + cy * qx - cz * qw
+    vx, vy, vz = a_C
+    tx = 2.0 * (ey * vz - ez * vy)
+    ty = 2.0 * (ez * vx - ex * vz)
+    tz = 2.0 * (ex * vy - ey * vx)
+    ax = vx - ew * tx + (ey * tz - ez * ty)
+    ay = vy - ew * ty + (ez * tx - ex * tz)
+    az = vz - ew * tz + (ex * ty - ey * tx)
+    vx, vy, vz = b_C
+    tx = 2.0 * (ey * vz - ez * vy)
+    ty = 2.0 * (ez * vx - ex * vz)
+    tz = 2.0 * (ex * vy - ey * vx)
+    return (
+        ew, ex, ey, ez, ax, ay, az,
+        vx - ew * tx + (ey * tz - ez * ty),
+        vy - ew * ty + (ez * tx - ex * tz),
+        vz - ew * tz + (ex * ty - ey * tx),
+    )
+
+
 def log_v(q: Quat) -> Vec3:
     """``log_v q = atan2(|ε|, q0) ε/|ε|`` (paper eq. 44) = (α/2)·n, in R³.
 

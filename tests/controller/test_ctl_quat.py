@@ -256,3 +256,18 @@ def test_hysteretic_switch_jumps_only_beyond_delta():
     flip = next(a for a, h in seen if h < 0)
     # THEN h flips there, not at 180°
     assert math.cos(flip / 2) == pytest.approx(-0.2, abs=2e-3)
+
+
+def test_command_in_body_is_the_error_quaternion_and_its_transposed_rotation():
+    # GIVEN estimates q, commands q_c and two command-frame vectors
+    qs, qcs = _random_quats(20), _random_quats(20, seed=RNG_SEED + 1)
+    rng = np.random.default_rng(RNG_SEED + 2)
+    for q, qc in zip(qs, qcs):
+        a, b = (tuple(float(x) for x in rng.standard_normal(3)) for _ in range(2))
+        # WHEN the laws' shared step is taken
+        out = quat.command_in_body(q, qc, a, b)
+        # THEN it is q_e = q̄_c ⊗ q (14) and R_BC v = ρ(q_e)ᵀ v for both vectors
+        qe = quat.mul(quat.conj(qc), q)
+        assert _close(out[:4], qe, 1e-15)
+        assert _close(out[4:7], quat.rotate_inv(qe, a), 1e-14)
+        assert _close(out[7:10], quat.rotate_inv(qe, b), 1e-14)
