@@ -1,8 +1,13 @@
-"""``quadhil run MISSION --out DIR``: fly one mission (a file or a shipped mission's name)."""
+"""``quadhil run MISSION --out DIR``: fly one mission (a file or a shipped mission's name).
+
+The last line on stderr is the flight's verdict (``missions.verdict``); exit status 0 only
+when it is ``ok``, 1 for lost control, link lost or aborted (the outputs are written all the
+same), 2 for an invalid mission. SIGTERM stops the run as Ctrl-C does, outputs kept."""
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -89,6 +94,7 @@ def main(args: argparse.Namespace) -> int:
         gcs_url=args.gcs or None,
         progress=None if args.quiet else sys.stderr,
     )
+    previous = signal.signal(signal.SIGTERM, _interrupt)  # stop as Ctrl-C does: logs kept
     try:
         result = run_mission(mission, options)
     except MissionError as exc:
@@ -97,8 +103,17 @@ def main(args: argparse.Namespace) -> int:
     except RunError as exc:
         print(f"quadhil run: {exc}", file=sys.stderr)
         return 1
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     print(f"{result.out_dir}/telemetry.csv  ({result.metrics['ticks']} ticks)")
     print(f"{result.out_dir}/metrics.json")
     for path in result.plots:
         print(path)
-    return 0
+    sys.stdout.flush()
+    print(f"quadhil run: {mission.name}: {result.verdict.line()}", file=sys.stderr, flush=True)
+    return 0 if result.ok else 1
+
+
+def _interrupt(signum, frame):
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # once: the outputs are being written
+    raise KeyboardInterrupt

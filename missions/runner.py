@@ -33,14 +33,26 @@ from missions.mission_file import Mission
 
 if TYPE_CHECKING:
     from missions.metrics import Telemetry
+    from missions.verdict import FlightVerdict
 
 SERIAL_BAUD = 2_000_000  # 1 kHz HIL needs > 1.03 Mbaud (the armed actuator frame is 93 B)
 PLANT_BOOT_TIMEOUT_S = 60.0
 _PLANT_PROGRESS = ("plant: mission t", "plant: waiting")  # the plant's progress lines
+_WATCH_S = 0.1  # how often the runner looks at its processes during a flight
 
 
 class RunError(RuntimeError):
     """The flight could not be flown or its outputs not written; the message says why."""
+
+
+class FlightAborted(RunError):
+    """The flight started but did not reach its end: ``reason`` says why, ``extra`` holds the
+    run figures known so far (the outputs are still built from the tick logs)."""
+
+    def __init__(self, reason: str, extra: dict[str, Any] | None = None):
+        super().__init__(reason)
+        self.reason = reason
+        self.extra = extra or {}
 
 
 @dataclass(frozen=True)
@@ -81,7 +93,9 @@ class RunOptions:
 
 @dataclass(frozen=True)
 class RunResult:
-    """What a run produced (``telemetry``: the columns of ``telemetry_csv``)."""
+    """What a run produced (``telemetry``: the columns of ``telemetry_csv``; ``verdict``:
+    ``missions.verdict.FlightVerdict``, also ``metrics["status"]`` and ``metrics["verdict"]``).
+    """
 
     out_dir: Path
     telemetry_csv: Path
@@ -89,10 +103,18 @@ class RunResult:
     plots: list[Path]
     wall_s: float
     telemetry: Telemetry = field(repr=False, compare=False)
+    verdict: FlightVerdict = field(default=None, compare=False)  # type: ignore[assignment]
+
+    @property
+    def ok(self) -> bool:
+        return self.verdict.ok
 
 
 def run_mission(mission: Mission, options: RunOptions) -> RunResult:
-    """Fly ``mission`` as ``options`` say; raises ``RunError`` with the reason on failure."""
+    """Fly ``mission`` as ``options`` say. A flight that went wrong still returns its outputs,
+    judged in ``RunResult.verdict`` (lost control, link lost, aborted: cut short by a signal,
+    a dead process, a timeout; built from whatever tick logs exist); ``RunError`` with the
+    reason when nothing could be flown or no tick log exists."""
     # overrides are validated as in a file (a link the mode cannot use is caught here)
     if options.link:
         mission = mission.with_overrides(link=options.link)
@@ -102,12 +124,18 @@ def run_mission(mission: Mission, options: RunOptions) -> RunResult:
     out.mkdir(parents=True, exist_ok=True)
     (out / "mission.toml").write_text(mission.to_toml(), encoding="utf-8")
     t0 = time.perf_counter()
-    if mission.link == "memory":
-        extra = _fly_in_memory(mission, out, options)
-    else:
-        extra = _fly_processes(mission, out, options)
+    aborted = None
+    try:
+        if mission.link == "memory":
+            extra = _fly_in_memory(mission, out, options)
+        else:
+            extra = _fly_processes(mission, out, options)
+    except FlightAborted as exc:
+        extra, aborted = exc.extra, exc.reason
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM through run_cli: the processes were stopped
+        extra, aborted = {}, "interrupted"
     wall_s = time.perf_counter() - t0
-    return _outputs(mission, out, extra, wall_s, options)
+    return _outputs(mission, out, extra, wall_s, options, aborted)
 
 
 def _say(options: RunOptions, text: str) -> None:
@@ -154,7 +182,7 @@ def _fly_in_memory(mission: Mission, out: Path, options: RunOptions) -> dict[str
             mission.plant_setup(), answer, log_path=out / "plant.csv", tlog_path=out / "flight.tlog"
         )
     except Exception as exc:
-        raise RunError(f"{mission.name}: in-memory flight failed: {exc}") from exc
+        raise FlightAborted(f"in-memory flight failed: {exc}") from exc
     finally:
         vlog.close()
     return {
@@ -419,39 +447,31 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                 echo=lambda line: line.startswith(_PLANT_PROGRESS),
             )
             timeout_s = 60.0 + 20.0 * mission.duration_s
-            try:
-                rc = plant.popen.wait(timeout_s)
-            except subprocess.TimeoutExpired:
-                raise RunError(
-                    f"{mission.name}: the plant did not finish within {timeout_s:g} "
-                    f"s of wall time\n{_tail(plant)}"
-                ) from None
+            rc, why = _wait_plant(plant, vehicle, timeout_s)
             wall = time.perf_counter() - t0
             plant.reader.join(timeout=2.0)
-            if rc != 0:
-                raise RunError(
-                    f"{mission.name}: the plant exited with status {rc}\n"
-                    f"{_tail(plant)}" + (f"\n{_tail(vehicle)}" if vehicle else "")
+            summary = _read_json(out / "plant_summary.json")
+            extra = _plant_extra(mission, summary, wall)
+            if why is None and rc != 0:
+                pv = (summary or {}).get("verdict") or {}
+                if pv.get("status") in (None, "ok", "aborted"):
+                    why = f"the plant exited with status {rc}" + (
+                        f": {pv['reason']}" if pv.get("reason") else ""
+                    )
+            if why is not None:
+                _say(
+                    options,
+                    f"run: {mission.name}: {why}\n{_tail(plant)}"
+                    + (f"\n{_tail(vehicle)}" if vehicle else ""),
                 )
-            if vehicle is not None and vehicle.popen.poll() is not None:
-                raise RunError(
-                    f"{mission.name}: the vehicle exited early (status "
-                    f"{vehicle.popen.returncode})\n{_tail(vehicle)}"
+                raise FlightAborted(why, extra)
+            if vehicle is not None and vehicle.popen.poll() is not None and rc == 0:
+                raise FlightAborted(
+                    f"the vehicle exited early (status {vehicle.popen.returncode})", extra
                 )
             if recorder is not None:
                 _vehicle_side_from_stream(mission, recorder, out)
-            summary = json.loads((out / "plant_summary.json").read_text(encoding="utf-8"))
-            return {
-                "link": mission.link,
-                "mode": mission.mode,
-                "plant_process_wall_s": wall,
-                "flight_wall_s": summary["wall_time_s"],
-                "real_time_factor": summary["real_time_factor"],
-                "plant_ticks": summary["ticks"],
-                "boot_ticks": summary["boot_ticks"],
-                "link_counters": {"plant": summary["counters"]},
-                "realtime": summary["realtime"],
-            }
+            return extra
         except DriverError as exc:
             tail = f"\n{_tail(vehicle)}" if vehicle else ""
             raise RunError(f"{mission.name}: {exc}{tail}") from None
@@ -462,6 +482,57 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
             rc_vehicle = _stop(vehicle)
             if vehicle is not None and rc_vehicle not in (0, None, -signal.SIGTERM):
                 _say(options, f"run: vehicle exited with status {rc_vehicle}\n{_tail(vehicle)}")
+
+
+def _wait_plant(plant: _Proc, vehicle: _Proc | None, timeout_s: float) -> tuple[int, str | None]:
+    """Wait for the plant to end; (its status, None) or, when the vehicle died first or the
+    wall-time limit passed, (status after stopping it, why). A dead vehicle is seen within
+    ``_WATCH_S`` and the plant stopped with SIGTERM, so its logs and summary are written."""
+    give_up = time.monotonic() + timeout_s
+    while True:
+        try:
+            return plant.popen.wait(_WATCH_S), None
+        except subprocess.TimeoutExpired:
+            pass
+        if vehicle is not None and vehicle.popen.poll() is not None:
+            why = f"the vehicle exited during the flight (status {vehicle.popen.returncode})"
+            return _stop(plant) or 0, why
+        if time.monotonic() > give_up:
+            why = f"the plant did not finish within {timeout_s:g} s of wall time"
+            return _stop(plant) or 0, why
+
+
+def _read_json(path: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def _plant_extra(mission: Mission, summary: dict[str, Any] | None, wall: float) -> dict[str, Any]:
+    """The run figures of ``metrics.json`` from the plant's summary (None: none written)."""
+    extra: dict[str, Any] = {
+        "link": mission.link,
+        "mode": mission.mode,
+        "plant_process_wall_s": wall,
+    }
+    if summary is None:
+        return extra
+    extra.update(
+        {
+            "flight_wall_s": summary.get("wall_time_s"),
+            "real_time_factor": summary.get("real_time_factor"),
+            "plant_ticks": summary.get("ticks"),
+            "boot_ticks": summary.get("boot_ticks"),
+            "link_counters": {"plant": summary.get("counters")},
+            "realtime": summary.get("realtime"),
+            "plant_end": {
+                k: summary.get(k)
+                for k in ("ended", "link_losses", "first_link_loss_s", "ground_hit", "verdict")
+            },
+        }
+    )
+    return extra
 
 
 def _follow_external_plant(
@@ -507,22 +578,35 @@ def _follow_external_plant(
 
 # -- outputs ------------------------------------------------------------------------------
 def _outputs(
-    mission: Mission, out: Path, extra: dict[str, Any], wall_s: float, options: RunOptions
+    mission: Mission,
+    out: Path,
+    extra: dict[str, Any],
+    wall_s: float,
+    options: RunOptions,
+    aborted: str | None = None,
 ) -> RunResult:
     from hil_bridge.ticklog import write_csv
     from missions.metrics import Telemetry, compute_metrics
     from missions.plots import write_plots
     from missions.telemetry import TELEMETRY_COLUMNS, TelemetryError, join_logs
+    from missions.verdict import LinkHealth, judge_flight
 
     try:
         data = join_logs(out / "plant.csv", out / "vehicle.csv")
     except TelemetryError as exc:
-        raise RunError(f"{mission.name}: {exc}") from None
+        why = f"{aborted}; " if aborted else ""
+        raise RunError(f"{mission.name}: {why}{exc}") from None
     telemetry_csv = out / "telemetry.csv"
     write_csv(telemetry_csv, TELEMETRY_COLUMNS, data)
     tel = Telemetry.from_rows(TELEMETRY_COLUMNS, data)  # the file's values, bit for bit
+    if aborted is None and tel.n and tel.t_s[-1] + 1.5 / mission.rate_hz < mission.duration_s:
+        aborted = f"the flight ended at t = {tel.t_s[-1]:.3f} s of {mission.duration_s:g} s"
+    verdict = judge_flight(
+        tel, link=LinkHealth.from_plant_summary(extra.get("plant_end")), aborted=aborted
+    )
     extra = dict(extra, run_wall_s=wall_s, rows=tel.n)
     metrics = compute_metrics(tel, mission, extra=extra)
+    metrics = {"status": verdict.status, "verdict": verdict.as_dict(), **metrics}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
     plots = write_plots(tel, mission, out / "plots") if options.plots else []
     _say(
@@ -531,4 +615,4 @@ def _outputs(
         f"{extra.get('real_time_factor') or float('nan'):.1f}x real time; outputs "
         f"in {out}",
     )
-    return RunResult(out, telemetry_csv, metrics, plots, wall_s, tel)
+    return RunResult(out, telemetry_csv, metrics, plots, wall_s, tel, verdict)

@@ -7,8 +7,11 @@
 The plant is the server of the link (PX4 convention) and the clock master. Command-line
 values override the mission file's (``--px4`` sets its four values, explicit flags win
 over it); without a mission the defaults of DESIGN §5 fly. At the
-end it prints how the run ended and the link counters. Exit status 0 when the run ended as
-planned (mission duration reached, or the peer left when no duration was set).
+end it prints how the run ended, the link counters and, last, the flight's verdict
+(``missions.verdict``: ok, lost control, link lost, aborted). Exit status 0 only when the
+verdict is ok (mission duration reached, or the peer left when no duration was set, with no
+link loss and no fall); 1 otherwise; 130 / 143 after SIGINT / SIGTERM, which end the run with
+its logs and ``--summary-json`` written.
 """
 
 from __future__ import annotations
@@ -111,7 +114,13 @@ def main(args: argparse.Namespace) -> int:
     from hil_bridge.lockstep import LockstepTimeout
     from hil_bridge.transport import open_transport, parse_url
     from plant.simulator import Simulator
-    from plant.simulator_link import PlantLoop, PlantRunError, print_summary, write_summary_json
+    from plant.simulator_link import (
+        PlantLoop,
+        PlantRunError,
+        plant_verdict,
+        print_summary,
+        write_summary_json,
+    )
     from plant.world import WorldError
 
     if not math.isfinite(args.spin_us) or args.spin_us < 0:
@@ -165,7 +174,10 @@ def main(args: argparse.Namespace) -> int:
         return 2
     sim = None
     loop = None
+    verdict = None
+    result = None
     status = 1
+    restore = _stop_on_sigterm()
     try:
         sim = Simulator(setup, gui=args.gui)
         loop = PlantLoop(
@@ -183,21 +195,57 @@ def main(args: argparse.Namespace) -> int:
                 file=sys.stderr, flush=True,
             )
         result = loop.run()
-        print_summary(result, url)
-        if args.summary_json:
-            write_summary_json(result, args.summary_json)
-        status = 0
+        verdict = plant_verdict(result)
     except (LockstepTimeout, PlantRunError, WorldError) as exc:
         print(f"quadhil plant: {exc}", file=sys.stderr)
         if loop is not None:
-            print_summary(loop.result("error"), url)
-    except KeyboardInterrupt:
+            loop.close_log()
+            result = loop.result("error")
+            first = str(exc).splitlines()[0].removeprefix("plant: ")
+            if loop.end.booted or result.flight_ticks:
+                verdict = plant_verdict(result, link_lost=first)
+            else:
+                verdict = plant_verdict(result, aborted=first)
+    except (KeyboardInterrupt, _Stopped) as exc:
+        status = 143 if isinstance(exc, _Stopped) else 130
         if loop is not None:
             loop.close_log()
-            print_summary(loop.result("interrupted"), url)
-        raise
+            result = loop.result("interrupted")
+            verdict = plant_verdict(
+                result, aborted="stopped by SIGTERM" if status == 143 else "interrupted (SIGINT)")
     finally:
+        restore()
         if sim is not None:
             sim.close()
         link.close()
+    if result is not None:
+        print_summary(result, url)
+        if args.summary_json:
+            write_summary_json(result, args.summary_json, verdict)
+    if verdict is not None:
+        print(f"quadhil plant: flight {verdict.line()}", file=sys.stderr, flush=True)
+        if verdict.ok:
+            status = 0
+        elif status == 1 or verdict.status != "aborted":
+            status = 1
     return status
+
+
+class _Stopped(Exception):
+    """SIGTERM: end the run as Ctrl-C does, logs and summary written."""
+
+
+def _stop_on_sigterm():
+    """Make SIGTERM raise ``_Stopped`` (once: a second one while the logs are written is
+    ignored); returns a function restoring the previous handler."""
+    import signal
+
+    def handler(signum, frame):
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        raise _Stopped()
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread (tests calling main from a thread)
+        return lambda: None
+    return lambda: signal.signal(signal.SIGTERM, previous)

@@ -45,6 +45,7 @@ from plant.setup import PlantSetup
 from plant.simulator import PLANT_LOG_COLUMNS, Simulator
 
 MODES = ("lockstep", "realtime")
+AIRBORNE_M, GROUND_M = 0.2, 0.1  # missions.verdict.VerdictLimits' airborne_m and ground_m
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
 _SLICE_S = 0.05
 
@@ -67,6 +68,11 @@ class PlantRunResult:
     link_losses : real-time mode, times the link went silent for ``link_loss_s``.
     counters : the link counters at the end (``LinkCountersSnapshot``).
     realtime : real-time mode, the pacing statistics (``RealtimeStats``), else None.
+    first_link_loss_s : mission time [s] of the first link loss (None: none, or before
+        flight start).
+    ground_hit : (mission time [s], height [m]) when the vehicle came down to the ground
+        after having flown (None: it did not).
+    mission_time_s : mission time of the last tick (None: not armed yet).
     """
 
     ended: str
@@ -79,6 +85,9 @@ class PlantRunResult:
     link_losses: int
     counters: Any
     realtime: Any = None
+    first_link_loss_s: float | None = None
+    ground_hit: tuple[float, float] | None = None
+    mission_time_s: float | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -137,6 +146,9 @@ class PlantLoop:
         self.link_losses = 0
         self.message_intervals: dict[int, int] = {}
         self.realtime_stats: Any = None  # RealtimeStats of a real-time run
+        self.first_link_loss_s: float | None = None
+        self.ground_hit: tuple[float, float] | None = None
+        self._airborne = False
         self._queue = self.end.other_messages  # where non-HIL messages arrive
         self._gui = sim.world.gui
         self._t0_wall = time.perf_counter()
@@ -194,8 +206,19 @@ class PlantLoop:
         self.ticks += 1
         if self.log is not None:
             self.log.append(self.sim.truth_row())
-        if self._gui and not self.ticks % 16:
-            self.sim.world.follow_camera(self.sim.state.p_N_m)
+        if not self.ticks & 15:
+            self._watch_ground()
+            if self._gui:
+                self.sim.world.follow_camera(self.sim.state.p_N_m)
+
+    def _watch_ground(self) -> None:
+        """Note the first time the vehicle is back on the ground after having flown."""
+        h = -self.sim.state.p_N_m[2]
+        if h >= AIRBORNE_M:
+            self._airborne = True
+        elif self._airborne and h < GROUND_M and self.ground_hit is None:
+            mt = self.sim.mission_time_us
+            self.ground_hit = ((mt or 0) * 1e-6, h)
 
     @property
     def done(self) -> bool:
@@ -243,6 +266,9 @@ class PlantLoop:
             link_losses=self.link_losses,
             counters=self.link.counters.snapshot(),
             realtime=self.realtime_stats,
+            first_link_loss_s=self.first_link_loss_s,
+            ground_hit=self.ground_hit,
+            mission_time_s=None if sim.mission_time_us is None else sim.mission_time_us * 1e-6,
         )
 
     def close_log(self) -> None:
@@ -310,6 +336,13 @@ class PlantLoop:
             if not self.ticks & 255:
                 self._progress()
 
+    def _link_lost(self) -> None:
+        sim = self.sim
+        if self.first_link_loss_s is None and sim.mission_time_us is not None:
+            self.first_link_loss_s = sim.mission_time_us * 1e-6
+        self._say(f"plant: link lost at sim t {sim.t_us * 1e-6:.3f} s (no actuator frame for "
+                  f"{self.link_loss_s} s): rotors stopped")
+
     def _run_realtime(self, max_ticks: int | None) -> str:
         """Wall-clock ticks through ``RealtimeSimulatorEnd``: each tick's frames go out at
         its deadline and the tick is simulated at once with the latest command received
@@ -321,9 +354,7 @@ class PlantLoop:
         rt = RealtimeSimulatorEnd(
             self.link, sim.setup.rate_hz, policy=self.policy,
             silence_timeout_s=self.link_loss_s,
-            on_link_lost=lambda: self._say(
-                f"plant: link lost at sim t {sim.t_us * 1e-6:.3f} s (no actuator frame for "
-                f"{self.link_loss_s} s): rotors stopped"),
+            on_link_lost=self._link_lost,
             on_link_restored=lambda: self._say(
                 f"plant: link back at sim t {sim.t_us * 1e-6:.3f} s"),
         )
@@ -431,10 +462,38 @@ def print_summary(result: PlantRunResult, url: str, stream: TextIO = sys.stderr)
     print(result.counters.format(url), file=stream, flush=True)
 
 
-def write_summary_json(result: PlantRunResult, path: str | os.PathLike) -> None:
+def plant_verdict(
+    result: PlantRunResult, *, link_lost: str | None = None, aborted: str | None = None
+) -> Any:
+    """The plant's ``missions.verdict.FlightVerdict`` of a run: what its own truth and link
+    say (it knows neither the command nor the reference, so only a fall counts as a loss of
+    control). link_lost / aborted : why the run stopped early, if it did."""
+    from missions.verdict import ABORTED, LINK_LOST, LOST_CONTROL, OK, FlightVerdict
+
+    mt = result.mission_time_s
+    if result.link_losses:
+        return FlightVerdict(
+            LINK_LOST, f"no actuator frame for the link-loss time, rotors stopped "
+            f"({result.link_losses} time{'s' if result.link_losses > 1 else ''})",
+            result.first_link_loss_s)
+    if link_lost is not None:
+        return FlightVerdict(LINK_LOST, link_lost, mt)
+    if result.ground_hit is not None:
+        t, h = result.ground_hit
+        return FlightVerdict(LOST_CONTROL, f"came down to the ground (height {h:.3f} m) "
+                             "after having flown", t)
+    if aborted is not None:
+        return FlightVerdict(ABORTED, aborted, mt)
+    return FlightVerdict(OK)
+
+
+def write_summary_json(
+    result: PlantRunResult, path: str | os.PathLike, verdict: Any = None
+) -> None:
     """The run's end as JSON: how it ended, ticks, times, real-time factor, link counters,
-    (real time) the pacing statistics and the process's peak resident memory so far
-    (``peak_rss_mb``, ``hil_bridge.peak_rss``); NaN becomes null."""
+    (real time) the pacing statistics, the verdict (``plant_verdict``, key ``verdict``) and
+    the process's peak resident memory so far (``peak_rss_mb``, ``hil_bridge.peak_rss``);
+    NaN becomes null."""
     import dataclasses
     import json
     import math
@@ -456,6 +515,9 @@ def write_summary_json(result: PlantRunResult, path: str | os.PathLike) -> None:
         "counters": result.counters.as_dict(),
         "realtime": dataclasses.asdict(result.realtime) if result.realtime is not None
         else None,
+        "first_link_loss_s": result.first_link_loss_s,
+        "ground_hit": list(result.ground_hit) if result.ground_hit else None,
+        "verdict": (verdict or plant_verdict(result)).as_dict(),
         "peak_rss_mb": peak_rss_mb(),
     }
     with open(path, "w", encoding="utf-8") as f:

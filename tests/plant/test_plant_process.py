@@ -200,3 +200,55 @@ def test_bad_arguments_are_named():
                            capture_output=True, text=True, timeout=30)
         assert r.returncode == 2 and fragment in r.stderr, r.stderr
 
+
+
+def test_a_real_time_flight_whose_link_is_lost_exits_1_naming_it_last(plant_process, tmp_path):
+    # GIVEN a real-time plant (0.2 s link-loss time, 1.5 s of mission) WHEN its peer answers
+    # 100 frames and then falls silent: the rotors stop and the vehicle falls
+    summary = tmp_path / "summary.json"
+    p, port, lines = plant_process("--mode", "realtime", "--rate-hz", "250", "--duration-s",
+                                   "1.5", "--link-loss-s", "0.2", "--summary-json", str(summary))
+    px4 = FakePx4(port)
+    try:
+        px4.fly(answer_until=100, motor=0.6, stop_after_s=10.0)
+    finally:
+        px4.close()
+    text = _finish(p, lines)
+    # THEN the plant exits 1, its last line and its summary say "link lost" with the time
+    assert p.returncode == 1, text
+    assert text.strip().splitlines()[-1].startswith("quadhil plant: flight link lost at t = ")
+    verdict = json.loads(summary.read_text())["verdict"]
+    assert verdict["status"] == "link lost" and 0.3 < verdict["t_s"] < 1.5
+
+
+def test_sigterm_ends_a_flight_with_its_logs_and_summary_written(plant_process, tmp_path):
+    # GIVEN a lockstep plant with logs, resting on the ground, its peer answering every frame
+    import signal
+    import threading
+
+    log, summary = tmp_path / "plant.csv", tmp_path / "summary.json"
+    p, port, lines = plant_process("--duration-s", "60", "--rate-hz", "250", "--start", "ground",
+                                   "--log", str(log), "--summary-json", str(summary))
+    px4 = FakePx4(port)
+    flying = threading.Thread(target=px4.fly, kwargs={"answer_until": 10**9, "motor": 0.0,
+                                                      "stop_after_s": 30.0})
+    flying.start()
+    try:
+        deadline = time.monotonic() + 20
+        while len(px4.seen.sensors) < 300:  # well into the flight
+            assert time.monotonic() < deadline and p.poll() is None, "no flight"
+            time.sleep(0.02)
+        # WHEN it gets SIGTERM
+        p.send_signal(signal.SIGTERM)
+        text = _finish(p, lines)
+    finally:
+        flying.join(30)
+        px4.close()
+    # THEN it exits 143 with plant.csv and the summary written, the verdict "aborted"
+    assert p.returncode == 143, text
+    rows = log.read_text().splitlines()
+    assert rows[0].startswith("t_us,") and len(rows) > 250
+    doc = json.loads(summary.read_text())
+    assert doc["verdict"]["status"] == "aborted" and "SIGTERM" in doc["verdict"]["reason"]
+    assert doc["ticks"] == len(rows) - 1
+    assert text.strip().splitlines()[-1].startswith("quadhil plant: flight aborted")
