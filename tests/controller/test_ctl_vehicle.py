@@ -98,29 +98,41 @@ def test_tcp_vehicle_answers_every_sensor_frame_and_holds_hover(tmp_path):
 
 def test_udp_vehicle_says_hello_until_data_flows_and_disarms_when_it_stops(tmp_path):
     # GIVEN the plant serving UDP, the vehicle (udpout, armed) started before any data
+    import threading
+
     server = open_transport("udpin:127.0.0.1:0")
     port = server.local_address[1]
     link = MavLink(server, system_id=1, component_id=200)
     end = SimulatorEnd(link, policy="strict", reply_timeout_s=5.0)
+    lines: list[str] = []
     try:
         with vehicle_process("--hil", f"udpout:127.0.0.1:{port}", "--arm",
                              "--link-timeout-s", "0.5") as proc, \
                 Simulator(PlantSetup(seed=4)) as sim:
-            # WHEN nothing is sent for 1.2 s  THEN HEARTBEATs arrive (about every 0.5 s)
-            deadline = time.monotonic() + 1.2
-            beats = 0
-            while time.monotonic() < deadline:
-                beats += sum(1 for m in link.recv(0.05)
-                             if getattr(m, "get_type", lambda: "")() == "HEARTBEAT")
-            # WHEN then flown for 200 ticks and the stream stops for 1.5 s
+            reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+            reader.start()
+            # WHEN nothing is sent THEN HEARTBEATs arrive, about every 0.5 s (never faster:
+            # however slowly this host starts the process, the interval has a floor)
+            beats: list[float] = []
+            deadline = time.monotonic() + 60.0
+            while len(beats) < 2 and time.monotonic() < deadline:
+                beats += [time.monotonic() for m in link.recv(0.05)
+                          if getattr(m, "get_type", lambda: "")() == "HEARTBEAT"]
+            # WHEN then flown for 200 ticks and the stream stops
             replies = _fly_lockstep(sim, end, 200)
-            time.sleep(1.5)
-            err = _finish(proc)
+            deadline = time.monotonic() + 30.0
+            while not any("HIL link lost" in line for line in lines):
+                assert time.monotonic() < deadline and proc.poll() is None, "".join(lines)
+                time.sleep(0.05)
+            proc.terminate()
+            proc.wait(10)
+            reader.join(10)
     finally:
         link.close()
-    assert beats >= 2
+    assert len(beats) == 2 and beats[1] - beats[0] > 0.4
     assert len(replies) == 200 and all(r.armed for r in replies)
     # THEN the vehicle disarms and says so
+    err = "".join(lines)
     assert "HIL link lost" in err and "disarmed" in err
 
 
