@@ -38,9 +38,19 @@ class RealtimePacer:
     rate_hz : ticks per second of wall clock.
     spin_s : busy-wait this long before each deadline [s] (0 = sleep only).
     max_lag_s : when more than this behind, restart the schedule from now [s].
+    clock_ns, sleep : the wall clock (integer ns) and the sleep [s] it paces with (tests
+        inject a simulated pair).
     """
 
-    def __init__(self, rate_hz: float, *, spin_s: float = 200e-6, max_lag_s: float = 0.1):
+    def __init__(
+        self,
+        rate_hz: float,
+        *,
+        spin_s: float = 200e-6,
+        max_lag_s: float = 0.1,
+        clock_ns: Callable[[], int] = _perf_ns,
+        sleep: Callable[[float], Any] = time.sleep,
+    ):
         if not rate_hz > 0:
             raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
         if spin_s < 0:
@@ -48,6 +58,8 @@ class RealtimePacer:
         if not max_lag_s > 0:
             raise ValueError(f"max_lag_s must be > 0, got {max_lag_s}")
         self.rate_hz = rate_hz
+        self._clock = clock_ns
+        self._sleep = sleep
         self._period_ns = 1e9 / rate_hz
         self._spin_ns = int(spin_s * 1e9)
         self._max_lag_ns = int(max_lag_s * 1e9)
@@ -62,7 +74,7 @@ class RealtimePacer:
 
     def start(self, now_ns: int | None = None) -> None:
         """Anchor the schedule: the first deadline is one period from now."""
-        self._t0 = _perf_ns() if now_ns is None else now_ns
+        self._t0 = self._clock() if now_ns is None else now_ns
         self._k = 0
         self.started = True
 
@@ -75,8 +87,9 @@ class RealtimePacer:
         happens; 0..: the wake error, or the lateness of a late tick)."""
         if not self.started:
             self.start()
+        clock = self._clock
         deadline = self._t0 + int((self._k + 1) * self._period_ns)
-        now = _perf_ns()
+        now = clock()
         self._k += 1
         self.ticks += 1
         if now >= deadline:
@@ -92,16 +105,16 @@ class RealtimePacer:
         if poll is not None:
             while now < spin_from:
                 poll((spin_from - now) / 1e9)
-                now = _perf_ns()
+                now = clock()
             while now < deadline:
                 poll(0.0)
-                now = _perf_ns()
+                now = clock()
         else:
             if now < spin_from:
-                time.sleep((spin_from - now) / 1e9)
-                now = _perf_ns()
+                self._sleep((spin_from - now) / 1e9)
+                now = clock()
             while now < deadline:
-                now = _perf_ns()
+                now = clock()
         err = now - deadline
         self.wake_error.record_ns(err)
         return err
@@ -126,6 +139,7 @@ class RealtimeSimulatorEnd:
     policy : "strict" (a reply answers the tick with its exact time) or "px4" (the newest
         tick at or before the reply's stamp); silence_timeout_s : link lost after this long
     without a reply; window_ticks : ticks a reply may be late before the tick is missing.
+    clock_ns, sleep : the wall clock and its sleep (``RealtimePacer``; tests inject them).
     """
 
     def __init__(
@@ -139,6 +153,8 @@ class RealtimeSimulatorEnd:
         spin_s: float = 200e-6,
         on_link_lost: Callable[[], None] | None = None,
         on_link_restored: Callable[[], None] | None = None,
+        clock_ns: Callable[[], int] = _perf_ns,
+        sleep: Callable[[float], Any] = time.sleep,
     ):
         if policy not in ("strict", "px4"):
             raise ValueError(f"policy must be 'strict' or 'px4', got {policy!r}")
@@ -147,7 +163,8 @@ class RealtimeSimulatorEnd:
         if window_ticks < 1:
             raise ValueError(f"window_ticks must be >= 1, got {window_ticks}")
         self.link = link
-        self.pacer = RealtimePacer(rate_hz, spin_s=spin_s)
+        self.pacer = RealtimePacer(rate_hz, spin_s=spin_s, clock_ns=clock_ns, sleep=sleep)
+        self._clock = clock_ns
         self._lenient = policy == "px4"
         self._silence_ns = int(silence_timeout_s * 1e9)
         self._window = window_ticks
@@ -176,7 +193,7 @@ class RealtimeSimulatorEnd:
                 self.other_messages.append(item)
 
     def _on_reply(self, a: ActuatorFrame) -> None:
-        now = _perf_ns()
+        now = self._clock()
         c = self._c
         pending = self._pending
         t = a.t_us
@@ -215,7 +232,7 @@ class RealtimeSimulatorEnd:
     def start(self) -> None:
         """Anchor the wall-clock schedule (the first ``step`` is one period later)."""
         self.pacer.start()
-        self._started_ns = _perf_ns()
+        self._started_ns = self._clock()
 
     def step(self, sensor: SensorFrame, extras: Sequence[Any] = ()) -> ActuatorFrame | None:
         """Wait for this tick's deadline (receiving meanwhile), send its frames, and return
@@ -229,7 +246,7 @@ class RealtimeSimulatorEnd:
         while len(self._pending) >= self._window:
             self._pending.popitem(last=False)
             self._c.missing_replies += 1
-        now = _perf_ns()
+        now = self._clock()
         ok = self.link.send_frames(frames)
         t = sensor.t_us
         if ok:
@@ -247,9 +264,10 @@ class RealtimeSimulatorEnd:
     def finish(self, drain_s: float = 0.05) -> RealtimeStats:
         """Receive for ``drain_s`` more, count still-unanswered ticks as missing, and return
         the pacing statistics (the link's are in ``link.counters``)."""
-        end = _perf_ns() + int(drain_s * 1e9)
-        while self._pending and _perf_ns() < end:
-            self._receive(max(0.0, (end - _perf_ns()) / 1e9))
+        clock = self._clock
+        end = clock() + int(drain_s * 1e9)
+        while self._pending and clock() < end:
+            self._receive(max(0.0, (end - clock()) / 1e9))
         self._c.missing_replies += len(self._pending)
         self._pending.clear()
         return self.stats()

@@ -16,42 +16,80 @@ from hil_bridge import ControllerEnd, MavLink, memory_pair
 from hil_bridge.realtime import RealtimePacer, RealtimeSimulatorEnd
 
 
+class SimClock:
+    """A simulated wall clock: each read costs ``read_ns``, a sleep overshoots by
+    ``overshoot_ns`` (what ``time.sleep`` does on a busy host, here without the host)."""
+
+    def __init__(self, read_ns: int = 1000, overshoot_ns: int = 80_000):
+        self.t_ns = 10**12
+        self.read_ns = read_ns
+        self.overshoot_ns = overshoot_ns
+
+    def __call__(self) -> int:
+        self.t_ns += self.read_ns
+        return self.t_ns
+
+    def sleep(self, s: float) -> None:
+        self.t_ns += int(s * 1e9) + self.overshoot_ns
+
+    def work(self, s: float) -> None:
+        self.t_ns += int(s * 1e9)
+
+
+def _pacer(rate_hz: float, clock: SimClock, **kw) -> RealtimePacer:
+    return RealtimePacer(rate_hz, clock_ns=clock, sleep=clock.sleep, **kw)
+
+
 def test_pacer_keeps_an_absolute_schedule_without_drift():
-    # GIVEN a 500 Hz pacer and 100 ticks with uneven work (0..1.5 ms) in each
-    p = RealtimePacer(500.0, spin_s=200e-6)
+    # GIVEN a 500 Hz pacer (200 µs spin) and 100 ticks with uneven work (0..1.5 ms) in each,
+    # on a clock whose sleeps overshoot by 80 µs
+    clock = SimClock()
+    p = _pacer(500.0, clock, spin_s=200e-6)
     p.start()
     t0 = p._t0
     for k in range(100):
         p.wait()
-        time.sleep((k % 4) * 0.0005)
+        clock.work((k % 4) * 0.0005)
     p.wait()
-    # THEN tick 101 wakes at t0 + 101 * 2 ms (within 2 ms), whatever the work per tick
-    elapsed_ms = (time.perf_counter_ns() - t0) / 1e6
-    assert elapsed_ms == pytest.approx(202.0, abs=2.0)
-    assert p.ticks == 101 and p.late_ticks <= 10
+    # THEN tick 101 wakes at t0 + 101 * 2 ms to within a clock read, whatever the work per
+    # tick: the deadlines are absolute, the overshoot is spun away, nothing is late
+    assert 0 <= clock.t_ns - (t0 + 101 * 2_000_000) <= clock.read_ns
+    assert p.ticks == 101 and p.late_ticks == 0 and p.wake_error.max_ns <= clock.read_ns
 
 
 def test_pacer_counts_a_late_tick_with_its_lateness():
-    # GIVEN 1 kHz and one 5 ms stall
-    p = RealtimePacer(1000.0)
+    # GIVEN 1 kHz and one 5 ms stall after a tick
+    clock = SimClock()
+    p = _pacer(1000.0, clock)
     p.start()
     p.wait()
-    time.sleep(0.005)
+    clock.work(0.005)
     late = p.wait()
-    # THEN that tick is late by about 4 ms (its deadline was 1 ms after the previous one)
-    assert p.late_ticks >= 1
-    assert 3.0e6 <= late <= 20e6
+    # THEN that tick is late by 4 ms (its deadline was 1 ms after the previous one)
+    assert p.late_ticks == 1
+    assert late == pytest.approx(4.0e6, abs=2 * clock.read_ns)
     assert p.lateness.max_ns >= late
 
 
 def test_pacer_re_anchors_when_far_behind():
-    p = RealtimePacer(1000.0, max_lag_s=0.05)
+    clock = SimClock()
+    p = _pacer(1000.0, clock, max_lag_s=0.05)
     p.start()
-    time.sleep(0.12)
+    clock.work(0.12)
     p.wait()
     # THEN the schedule restarts from now: the next deadline is one period ahead
     assert p.resyncs == 1
-    assert 0 < p.next_deadline_ns - time.perf_counter_ns() <= 1.5e6
+    assert p.next_deadline_ns - clock.t_ns == pytest.approx(1e6, abs=2 * clock.read_ns)
+
+
+def test_pacer_on_the_host_clock_wakes_after_its_deadline():
+    # GIVEN the real clock: whatever the load, a wait never returns before its deadline
+    p = RealtimePacer(1000.0)
+    p.start()
+    for _ in range(5):
+        deadline = p.next_deadline_ns
+        p.wait()
+        assert time.perf_counter_ns() >= deadline
 
 
 def _vehicle(ctl: ControllerEnd, stop: threading.Event, delay_s: float = 0.0, every: int = 1):
@@ -83,25 +121,44 @@ def _run(rt: RealtimeSimulatorEnd, n: int, t_start: int = 0) -> list:
     return cmds
 
 
+class _SimTimeLink:
+    """A link whose waits pass on a ``SimClock``: a receive that finds nothing spends its
+    whole timeout there (and none of the host's)."""
+
+    def __init__(self, link: MavLink, clock: SimClock):
+        self._link, self._clock = link, clock
+        self.encoder, self.counters = link.encoder, link.counters
+        self.send_frames = link.send_frames
+
+    def recv(self, timeout_s: float) -> list:
+        items = self._link.recv(0.0)
+        if not items:
+            self._clock.work(timeout_s)
+        return items
+
+
 def test_prompt_vehicle_answers_every_tick_on_time_and_the_command_is_held():
-    # GIVEN a vehicle thread answering at once, 500 Hz for 200 ticks
-    rt, ctl = _rt()
-    stop = threading.Event()
-    th = threading.Thread(target=_vehicle, args=(ctl, stop))
-    th.start()
-    try:
-        cmds = _run(rt, 200)
-    finally:
-        stop.set()
-        th.join(2.0)
+    # GIVEN 500 Hz for 200 ticks on a simulated clock, a vehicle answering each frame at once
+    clock = SimClock()
+    a, b = memory_pair()
+    plant_link = MavLink(a, 1, 200)
+    rt = RealtimeSimulatorEnd(_SimTimeLink(plant_link, clock), 500.0, clock_ns=clock,
+                              sleep=clock.sleep)
+    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
+    cmds = []
+    for k in range(200):
+        cmds.append(rt.step(sensor((k + 1) * 2000)))
+        s = ctl.poll(0.0)
+        clock.work(100e-6)  # the vehicle's 100 µs of work
+        ctl.answer(actuator(s.t_us))
     stats = rt.finish()
-    snap = rt.link.counters.snapshot()
-    # THEN almost every reply came before the next tick, latency is recorded, nothing lost
-    assert snap.replies + snap.late_replies == 200 and snap.missing_replies == 0
-    assert snap.replies >= 180 and snap.latency_count == 200
+    snap = plant_link.counters.snapshot()
+    # THEN every reply came before the next tick, its latency recorded, nothing lost
+    assert snap.replies == 200 and snap.late_replies == 0 and snap.missing_replies == 0
+    assert snap.latency_count == 200 and snap.latency_p50_us >= 100.0
     # AND step returns the latest reply (zero-order hold): one tick behind the tick sent
-    assert cmds[0] is None and cmds[-1].t_us in (199 * 2000, 200 * 2000)
-    assert not stats.lost and stats.ticks == 200
+    assert cmds[0] is None and [c.t_us for c in cmds[1:]] == [k * 2000 for k in range(1, 200)]
+    assert not stats.lost and stats.ticks == 200 and stats.late_ticks == 0
 
 
 def test_slow_vehicle_replies_are_late():
