@@ -23,6 +23,8 @@ lint: $(STAMP)
 
 # pytest exits 5 when it collects no test: said loudly, not counted as a failure.
 test: $(STAMP)
+	@command -v arm-none-eabi-gcc >/dev/null && command -v qemu-system-arm >/dev/null || \
+	  echo "make test: no arm toolchain or QEMU (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm): the emulated-board tests are skipped"
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q || { rc=$$?; [ $$rc -eq 5 ] && echo "pytest: no tests collected" || exit $$rc; }
 
