@@ -1,11 +1,12 @@
-# quadhil: `make demo` flies the paper's flight tests, `make test` runs ruff and pytest.
+# quadhil: `make demo` flies the paper's flight tests, `make test` builds the firmware and runs
+# its C tests, then ruff and pytest; `make firmware` builds the firmware (firmware/Makefile).
 # Both create .venv and install everything from PyPI on first use.
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint bench install clean
+.PHONY: demo test lint bench install clean firmware firmware-test
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,8 +22,19 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
+# The firmware needs a C compiler ($$CC or cc): without one it is said loudly and skipped (its
+# pytest tests skip too), never silently.
+HAVE_CC = command -v $${CC:-cc} >/dev/null 2>&1
+firmware:
+	@if $(HAVE_CC); then $(MAKE) -C firmware all; \
+	else echo "firmware: no C compiler ($${CC:-cc}): NOT BUILT"; fi
+
+firmware-test:
+	@if $(HAVE_CC); then $(MAKE) -C firmware test; \
+	else echo "firmware: no C compiler ($${CC:-cc}): C tests SKIPPED"; fi
+
 # pytest exits 5 when it collects no test: said loudly, not counted as a failure.
-test: $(STAMP)
+test: $(STAMP) firmware-test
 	@command -v arm-none-eabi-gcc >/dev/null && command -v qemu-system-arm >/dev/null || \
 	  echo "make test: no arm toolchain or QEMU (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm): the emulated-board tests are skipped"
 	$(BIN)/ruff check .
@@ -33,3 +45,4 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache
+	$(MAKE) -C firmware clean

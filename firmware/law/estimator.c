@@ -6,15 +6,21 @@
 
 #include "quat.h"
 
+/* ISA (as PX4): h = T1/a (1 - (p/p1)^(aR/g)); the two constants as float pairs hi + lo
+ * (T1/a = 288.15/0.0065, aR/g = 0.0065 * 287.05/9.80665), so that their float rounding (a
+ * few 1e-8 relative, i.e. ~5e-5 m at 500 m AMSL, constant) does not bias the height. */
 #define ISA_P1_HPA 1013.25f
-#define ISA_EXP (0.0065f * 287.05f / 9.80665f)
-#define ISA_SCALE (288.15f / 0.0065f)
+#define ISA_EXP_HI 0.1902612f
+#define ISA_EXP_LO 2.37573156e-10f
+#define ISA_SCALE_HI 44330.7695f
+#define ISA_SCALE_LO (-0.00030048078f)
 
 float est_baro_altitude_m(float abs_pressure_hPa)
 {
-    /* ISA_SCALE (1 - (p/p1)^a) = -ISA_SCALE expm1(a log1p((p - p1)/p1)) */
-    float d = (abs_pressure_hPa - ISA_P1_HPA) / ISA_P1_HPA;
-    return -ISA_SCALE * expm1f(ISA_EXP * log1pf(d));
+    /* T1/a (1 - (p/p1)^e) = -T1/a expm1(e log1p((p - p1)/p1)): no cancellation near p1 */
+    float l = log1pf((abs_pressure_hPa - ISA_P1_HPA) / ISA_P1_HPA);
+    float y = -expm1f(ISA_EXP_HI * l + ISA_EXP_LO * l);
+    return ISA_SCALE_HI * y + ISA_SCALE_LO * y;
 }
 
 static float wrap(float a)

@@ -770,3 +770,17 @@ int fc_step(fc_core *c, const fc_sensor *sensor, const fc_truth *truth, fc_actua
     fly(c, t, out);
     return FC_OK;
 }
+
+int32_t fc_replay(fc_core *c, const fc_sensor *sensors, const fc_gps *gps,
+                  const uint8_t *has_gps, int32_t n, fc_actuator *out)
+{
+    fc_actuator scratch;
+    int32_t k;
+    for (k = 0; k < n; k++) {
+        if (gps != 0 && has_gps != 0 && has_gps[k])
+            fc_set_gps(c, gps + k);
+        if (fc_step(c, sensors + k, 0, out != 0 ? out + k : &scratch) != FC_OK)
+            return k;
+    }
+    return n;
+}

@@ -155,6 +155,11 @@ uint32_t fc_core_size(void);
 int fc_step(fc_core *core, const fc_sensor *sensor, const fc_truth *truth, fc_actuator *out);
 /* The latest HIL_GPS fix, for the estimator's velocity aiding. */
 void fc_set_gps(fc_core *core, const fc_gps *gps);
+/* n ticks in one call (replays, timing from outside C): for each k, fc_set_gps(gps + k) when
+ * has_gps && has_gps[k], then fc_step(sensors + k, 0, out + k) (out may be 0: the answers
+ * are dropped). Returns the number of ticks stepped (< n: tick n failed, see fc_step). */
+int32_t fc_replay(fc_core *core, const fc_sensor *sensors, const fc_gps *gps,
+                  const uint8_t *has_gps, int32_t n, fc_actuator *out);
 
 int fc_arm(fc_core *core);
 int fc_disarm(fc_core *core);
