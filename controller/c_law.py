@@ -18,6 +18,8 @@ import ctypes as C
 import os
 from pathlib import Path
 
+import numpy as np
+
 from controller.events import AdaptationSwitch, AttitudeStep, HeightStep, RollPulses
 from controller.parameters import PARAM_SPECS
 from controller.params import DesignParams
@@ -34,10 +36,17 @@ FC_OK = 0
 
 
 class Sensor(C.Structure):
-    _fields_ = [("t_us", C.c_int64), ("accel_B_m_s2", F3), ("gyro_B_rad_s", F3),
-                ("mag_B_gauss", F3), ("abs_pressure_hPa", C.c_float),
-                ("diff_pressure_hPa", C.c_float), ("pressure_alt_m", C.c_float),
-                ("temperature_degC", C.c_float), ("fields_updated", C.c_uint32)]
+    _fields_ = [
+        ("t_us", C.c_int64),
+        ("accel_B_m_s2", F3),
+        ("gyro_B_rad_s", F3),
+        ("mag_B_gauss", F3),
+        ("abs_pressure_hPa", C.c_float),
+        ("diff_pressure_hPa", C.c_float),
+        ("pressure_alt_m", C.c_float),
+        ("temperature_degC", C.c_float),
+        ("fields_updated", C.c_uint32),
+    ]
 
 
 class Gps(C.Structure):
@@ -45,26 +54,52 @@ class Gps(C.Structure):
 
 
 class Truth(C.Structure):
-    _fields_ = [("t_us", C.c_int64), ("q_NB", F4), ("omega_B_rad_s", F3), ("alt_m", C.c_float),
-                ("vel_N_m_s", F3)]
+    _fields_ = [
+        ("t_us", C.c_int64),
+        ("q_NB", F4),
+        ("omega_B_rad_s", F3),
+        ("alt_m", C.c_float),
+        ("vel_N_m_s", F3),
+    ]
 
 
 class Actuator(C.Structure):
-    _fields_ = [("t_us", C.c_int64), ("controls", C.c_float * N_CONTROLS),
-                ("mode", C.c_uint32), ("flags", C.c_uint32)]
+    _fields_ = [
+        ("t_us", C.c_int64),
+        ("controls", C.c_float * N_CONTROLS),
+        ("mode", C.c_uint32),
+        ("flags", C.c_uint32),
+    ]
 
 
 class Event(C.Structure):
-    _fields_ = [("kind", C.c_int32), ("t_us", C.c_int64), ("roll_rad", C.c_float),
-                ("pitch_rad", C.c_float), ("yaw_rad", C.c_float), ("amplitude_rad", C.c_float),
-                ("width_us", C.c_int64), ("count", C.c_int32), ("gap_us", C.c_int64),
-                ("alternate", C.c_int32), ("enabled", C.c_int32), ("height_m", C.c_float)]
+    _fields_ = [
+        ("kind", C.c_int32),
+        ("t_us", C.c_int64),
+        ("roll_rad", C.c_float),
+        ("pitch_rad", C.c_float),
+        ("yaw_rad", C.c_float),
+        ("amplitude_rad", C.c_float),
+        ("width_us", C.c_int64),
+        ("count", C.c_int32),
+        ("gap_us", C.c_int64),
+        ("alternate", C.c_int32),
+        ("enabled", C.c_int32),
+        ("height_m", C.c_float),
+    ]
 
 
 class EvItem(C.Structure):
-    _fields_ = [("command", C.c_uint16), ("param1", C.c_float), ("param2", C.c_float),
-                ("param3", C.c_float), ("param4", C.c_float), ("x", C.c_int32),
-                ("y", C.c_int32), ("z", C.c_float)]
+    _fields_ = [
+        ("command", C.c_uint16),
+        ("param1", C.c_float),
+        ("param2", C.c_float),
+        ("param3", C.c_float),
+        ("param4", C.c_float),
+        ("x", C.c_int32),
+        ("y", C.c_int32),
+        ("z", C.c_float),
+    ]
 
 
 class Mode(C.Structure):
@@ -72,37 +107,93 @@ class Mode(C.Structure):
 
 
 class Design(C.Structure):
-    _fields_ = [("mass_kg", C.c_float), ("inertia_kg_m2", F3),
-                ("thrust_coefficient_N_s2", C.c_float), ("moment_coefficient_m", C.c_float),
-                ("motor_time_constant_s", C.c_float), ("esc_gain_rad_s", C.c_float),
-                ("esc_offset_rad_s", C.c_float), ("rotor_speed_min_rad_s", C.c_float),
-                ("rotor_speed_max_rad_s", C.c_float), ("arm_length_m", C.c_float),
-                ("gravity_m_s2", C.c_float)]
+    _fields_ = [
+        ("mass_kg", C.c_float),
+        ("inertia_kg_m2", F3),
+        ("thrust_coefficient_N_s2", C.c_float),
+        ("moment_coefficient_m", C.c_float),
+        ("motor_time_constant_s", C.c_float),
+        ("esc_gain_rad_s", C.c_float),
+        ("esc_offset_rad_s", C.c_float),
+        ("rotor_speed_min_rad_s", C.c_float),
+        ("rotor_speed_max_rad_s", C.c_float),
+        ("arm_length_m", C.c_float),
+        ("gravity_m_s2", C.c_float),
+    ]
 
 
 class Config(C.Structure):
-    _fields_ = [("design", Design), ("geometry", C.c_int), ("estimator", C.c_int),
-                ("rate_hz", C.c_int32), ("augment", C.c_int)]
+    _fields_ = [
+        ("design", Design),
+        ("geometry", C.c_int),
+        ("estimator", C.c_int),
+        ("rate_hz", C.c_int32),
+        ("augment", C.c_int),
+    ]
 
 
 class Telemetry(C.Structure):
-    _fields_ = [("t_us", C.c_int64), ("armed", C.c_int), ("mode", Mode),
-                ("hil_connected", C.c_int), ("has_estimate", C.c_int), ("q_NB", F4),
-                ("omega_B_rad_s", F3), ("has_command", C.c_int), ("q_NB_cmd", F4),
-                ("omega_B_cmd_rad_s", F3), ("thrust_cmd", C.c_float), ("has_sensor", C.c_int),
-                ("accel_B_m_s2", F3), ("gyro_B_rad_s", F3), ("mag_B_gauss", F3),
-                ("abs_pressure_hPa", C.c_float), ("temperature_degC", C.c_float),
-                ("pressure_alt_m", C.c_float), ("has_height", C.c_int), ("height_m", C.c_float),
-                ("vz_up_m_s", C.c_float), ("adaptive", C.c_int), ("theta_hat", F3),
-                ("lambda_hat", F3), ("tau_d_hat", F3), ("landed", C.c_int),
-                ("mission_current", C.c_int32), ("mission_count", C.c_int32)]
+    _fields_ = [
+        ("t_us", C.c_int64),
+        ("armed", C.c_int),
+        ("mode", Mode),
+        ("hil_connected", C.c_int),
+        ("has_estimate", C.c_int),
+        ("q_NB", F4),
+        ("omega_B_rad_s", F3),
+        ("has_command", C.c_int),
+        ("q_NB_cmd", F4),
+        ("omega_B_cmd_rad_s", F3),
+        ("thrust_cmd", C.c_float),
+        ("has_sensor", C.c_int),
+        ("accel_B_m_s2", F3),
+        ("gyro_B_rad_s", F3),
+        ("mag_B_gauss", F3),
+        ("abs_pressure_hPa", C.c_float),
+        ("temperature_degC", C.c_float),
+        ("pressure_alt_m", C.c_float),
+        ("has_height", C.c_int),
+        ("height_m", C.c_float),
+        ("vz_up_m_s", C.c_float),
+        ("adaptive", C.c_int),
+        ("theta_hat", F3),
+        ("lambda_hat", F3),
+        ("tau_d_hat", F3),
+        ("landed", C.c_int),
+        ("mission_current", C.c_int32),
+        ("mission_count", C.c_int32),
+    ]
 
 
 class ParamSpecC(C.Structure):
-    _fields_ = [("name", C.c_char_p), ("default_value", C.c_float), ("min_value", C.c_float),
-                ("max_value", C.c_float), ("kind", C.c_int), ("unit", C.c_char_p),
-                ("description", C.c_char_p)]
+    _fields_ = [
+        ("name", C.c_char_p),
+        ("default_value", C.c_float),
+        ("min_value", C.c_float),
+        ("max_value", C.c_float),
+        ("kind", C.c_int),
+        ("unit", C.c_char_p),
+        ("description", C.c_char_p),
+    ]
 
+
+# numpy views of the same records, for whole streams in one call (fc_replay)
+SENSOR_DTYPE = np.dtype(
+    [
+        ("t_us", "<i8"),
+        ("accel", "<f4", 3),
+        ("gyro", "<f4", 3),
+        ("mag", "<f4", 3),
+        ("p", "<f4"),
+        ("dp", "<f4"),
+        ("alt", "<f4"),
+        ("temp", "<f4"),
+        ("fields", "<u4"),
+    ],
+    align=True,
+)
+GPS_DTYPE = np.dtype([("t_us", "<i8"), ("vel", "<f4", 3)], align=True)
+assert SENSOR_DTYPE.itemsize == C.sizeof(Sensor) and GPS_DTYPE.itemsize == C.sizeof(Gps)
 
 EV_KIND = {AttitudeStep: 1, RollPulses: 2, AdaptationSwitch: 3, HeightStep: 4}
 GEOMETRY = {"paper": 0, "px4_quad_x": 1}
@@ -129,6 +220,7 @@ def load(path: str | os.PathLike | None = None) -> C.CDLL:
     _proto(lib, "fc_init", C.c_int, vp, C.POINTER(Config))
     _proto(lib, "fc_step", C.c_int, vp, C.POINTER(Sensor), C.POINTER(Truth), C.POINTER(Actuator))
     _proto(lib, "fc_set_gps", None, vp, C.POINTER(Gps))
+    _proto(lib, "fc_replay", C.c_int32, vp, vp, vp, vp, C.c_int32, vp, vp, vp)
     _proto(lib, "fc_arm", C.c_int, vp)
     _proto(lib, "fc_disarm", C.c_int, vp)
     _proto(lib, "fc_set_adaptation", C.c_int, vp, C.c_int)
@@ -138,8 +230,15 @@ def load(path: str | os.PathLike | None = None) -> C.CDLL:
     _proto(lib, "fc_param_get", C.c_float, vp, C.c_int)
     _proto(lib, "fc_param_set", C.c_int, vp, C.c_int, C.c_float, C.POINTER(C.c_float))
     _proto(lib, "fc_get_telemetry", None, vp, C.POINTER(Telemetry))
-    _proto(lib, "fc_log_row", None, vp, C.POINTER(C.c_int64), C.POINTER(C.c_int64),
-           C.POINTER(C.c_float))
+    _proto(
+        lib,
+        "fc_log_row",
+        None,
+        vp,
+        C.POINTER(C.c_int64),
+        C.POINTER(C.c_int64),
+        C.POINTER(C.c_float),
+    )
     _proto(lib, "fc_log_column", C.c_char_p, C.c_int)
     _proto(lib, "fc_error_text", C.c_char_p, vp)
     _proto(lib, "param_spec_at", C.POINTER(ParamSpecC), C.c_int)
@@ -150,10 +249,19 @@ def load(path: str | os.PathLike | None = None) -> C.CDLL:
 
 
 def design_record(d: DesignParams) -> Design:
-    return Design(d.mass_kg, F3(*d.inertia_kg_m2), d.thrust_coefficient_N_s2,
-                  d.moment_coefficient_m, d.motor_time_constant_s, d.esc_gain_rad_s,
-                  d.esc_offset_rad_s, d.rotor_speed_min_rad_s, d.rotor_speed_max_rad_s,
-                  d.arm_length_m, d.gravity_m_s2)
+    return Design(
+        d.mass_kg,
+        F3(*d.inertia_kg_m2),
+        d.thrust_coefficient_N_s2,
+        d.moment_coefficient_m,
+        d.motor_time_constant_s,
+        d.esc_gain_rad_s,
+        d.esc_offset_rad_s,
+        d.rotor_speed_min_rad_s,
+        d.rotor_speed_max_rad_s,
+        d.arm_length_m,
+        d.gravity_m_s2,
+    )
 
 
 def event_record(ev) -> Event:
@@ -216,8 +324,10 @@ class CFlightCore:
     def set_param(self, index: int, value: float) -> float:
         stored = C.c_float()
         if self.lib.fc_param_set(self.core, index, float(value), C.byref(stored)) != FC_OK:
-            raise ValueError(f"parameter {PARAM_SPECS[index].name} = {value!r} refused: "
-                             f"{self.lib.fc_error_text(self.core).decode()}")
+            raise ValueError(
+                f"parameter {PARAM_SPECS[index].name} = {value!r} refused: "
+                f"{self.lib.fc_error_text(self.core).decode()}"
+            )
         return stored.value
 
     def arm(self) -> int:
@@ -259,12 +369,61 @@ class CFlightCore:
             tp.omega_B_rad_s[:] = truth.omega_B_rad_s
             tp.alt_m = truth.alt_m
             tp.vel_N_m_s[:] = truth.vel_N_m_s
-        rc = self.lib.fc_step(self.core, C.byref(s), tp if tp is None else C.byref(tp),
-                              C.byref(self._act))
+        rc = self.lib.fc_step(
+            self.core, C.byref(s), tp if tp is None else C.byref(tp), C.byref(self._act)
+        )
         if rc != FC_OK:
-            raise ValueError(f"fc_step at {sensor.t_us} µs: "
-                             f"{self.lib.fc_error_text(self.core).decode()}")
+            raise ValueError(
+                f"fc_step at {sensor.t_us} µs: {self.lib.fc_error_text(self.core).decode()}"
+            )
         return tuple(self._act.controls)
+
+    def replay(self, frames, gps) -> np.ndarray:
+        """Step ``frames`` (SensorFrames, in order) in one C call, ``gps[k]`` (a GpsFrame or
+        None) handed over before frame k; the log rows of every tick, shape (n, 2 + 57), as
+        ``log_row`` gives them (float64 of the float32 values)."""
+        n = len(frames)
+        s = np.array(
+            [
+                (
+                    f.t_us,
+                    f.accel_B_m_s2,
+                    f.gyro_B_rad_s,
+                    f.mag_B_gauss,
+                    f.abs_pressure_hPa,
+                    f.diff_pressure_hPa,
+                    f.pressure_alt_m,
+                    f.temperature_degC,
+                    f.fields_updated & 0xFFFFFFFF,
+                )
+                for f in frames
+            ],
+            dtype=SENSOR_DTYPE,
+        )
+        g = np.zeros(n, dtype=GPS_DTYPE)
+        has = np.zeros(n, dtype=np.uint8)
+        for k, fix in enumerate(gps):
+            if fix is not None:
+                g[k] = (fix.t_us, fix.vel_N_m_s)
+                has[k] = 1
+        times = np.zeros((n, 2), dtype=np.int64)
+        values = np.zeros((n, LOG_N), dtype=np.float32)
+        done = self.lib.fc_replay(
+            self.core,
+            s.ctypes.data,
+            g.ctypes.data,
+            has.ctypes.data,
+            n,
+            None,
+            times.ctypes.data,
+            values.ctypes.data,
+        )
+        if done != n:
+            raise ValueError(
+                f"fc_replay stopped at tick {done} (t = {frames[done].t_us} µs): "
+                f"{self.lib.fc_error_text(self.core).decode()}"
+            )
+        return np.hstack([times.astype(float), values.astype(float)])
 
     def log_row(self) -> tuple:
         """The last tick's row of ``VEHICLE_LOG_COLUMNS`` (float32 values; NaN where the

@@ -41,8 +41,8 @@ $(LAW_LIB): $(LAW_OBJ)
 $(LAW_SO): $(LAW_OBJ)
 	$(CC) -shared -o $@ $^ $(LDLIBS)
 
-$(LAW_TEST): law/tests/test_law.c $(wildcard law/tests/*.h) $(LAW_LIB)
-	$(CC) $(LAW_CFLAGS) -Ilaw/tests $< -o $@ $(LAW_LIB) $(LDLIBS)
+$(LAW_TEST): $(wildcard law/tests/*.c) $(wildcard law/tests/*.h) $(LAW_LIB)
+	$(CC) $(LAW_CFLAGS) -Ilaw/tests $(wildcard law/tests/*.c) -o $@ $(LAW_LIB) $(LDLIBS)
 
 test: law $(LAW_TEST)
 	./$(LAW_TEST)

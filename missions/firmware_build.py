@@ -29,8 +29,13 @@ def build(target: str, *, timeout_s: float = 300.0) -> None:
     """``make -C firmware TARGET``; raises FirmwareBuildError with make's output on failure."""
     if shutil.which("make") is None:
         raise FirmwareBuildError("make is not installed: cannot build the firmware")
-    proc = subprocess.run(["make", "-C", str(FIRMWARE), "--no-print-directory", target],
-                          capture_output=True, text=True, timeout=timeout_s, check=False)
+    proc = subprocess.run(
+        ["make", "-C", str(FIRMWARE), "--no-print-directory", target],
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+        check=False,
+    )
     if proc.returncode != 0:
         tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-25:])
         raise FirmwareBuildError(f"make -C firmware {target} failed ({proc.returncode}):\n{tail}")

@@ -772,7 +772,8 @@ int fc_step(fc_core *c, const fc_sensor *sensor, const fc_truth *truth, fc_actua
 }
 
 int32_t fc_replay(fc_core *c, const fc_sensor *sensors, const fc_gps *gps,
-                  const uint8_t *has_gps, int32_t n, fc_actuator *out)
+                  const uint8_t *has_gps, int32_t n, fc_actuator *out, int64_t *log_times,
+                  float *log_values)
 {
     fc_actuator scratch;
     int32_t k;
@@ -781,6 +782,10 @@ int32_t fc_replay(fc_core *c, const fc_sensor *sensors, const fc_gps *gps,
             fc_set_gps(c, gps + k);
         if (fc_step(c, sensors + k, 0, out != 0 ? out + k : &scratch) != FC_OK)
             return k;
+        if (log_times != 0 || log_values != 0)
+            fc_log_row(c, log_times != 0 ? log_times + 2 * k : 0,
+                       log_times != 0 ? log_times + 2 * k + 1 : 0,
+                       log_values != 0 ? log_values + (int64_t)k * FC_LOG_N : 0);
     }
     return n;
 }

@@ -156,10 +156,12 @@ int fc_step(fc_core *core, const fc_sensor *sensor, const fc_truth *truth, fc_ac
 /* The latest HIL_GPS fix, for the estimator's velocity aiding. */
 void fc_set_gps(fc_core *core, const fc_gps *gps);
 /* n ticks in one call (replays, timing from outside C): for each k, fc_set_gps(gps + k) when
- * has_gps && has_gps[k], then fc_step(sensors + k, 0, out + k) (out may be 0: the answers
- * are dropped). Returns the number of ticks stepped (< n: tick n failed, see fc_step). */
+ * has_gps && has_gps[k], then fc_step(sensors + k, 0, out + k). Each of out (n answers),
+ * log_times (2n: t_us, mission_t_us) and log_values (n * FC_LOG_N, fc_log_row) may be 0.
+ * Returns the number of ticks stepped (< n: tick n failed, see fc_step). */
 int32_t fc_replay(fc_core *core, const fc_sensor *sensors, const fc_gps *gps,
-                  const uint8_t *has_gps, int32_t n, fc_actuator *out);
+                  const uint8_t *has_gps, int32_t n, fc_actuator *out, int64_t *log_times,
+                  float *log_values);
 
 int fc_arm(fc_core *core);
 int fc_disarm(fc_core *core);

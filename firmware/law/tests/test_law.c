@@ -5,6 +5,7 @@
 #include <stdio.h>
 
 #include "flight_core.h"
+#include "test_grid.h"
 
 static int failures, checks;
 
@@ -254,6 +255,12 @@ static void test_flight_core(void)
     CHECK(t.adaptive);
 }
 
+static void report(const char *what, int i, int bad)
+{
+    printf("%s: case %d FAILED (bits %d: 1 V increased, 2 unwound, 4 no convergence)\n", what,
+           i, bad);
+}
+
 int main(void)
 {
     test_quat();
@@ -263,6 +270,7 @@ int main(void)
     test_sequencer_events();
     test_params();
     test_flight_core();
+    test_grid(&checks, &failures, report);
     printf("law tests: %d checks, %d failed\n", checks, failures);
     return failures != 0;
 }
