@@ -247,7 +247,7 @@ void est_update(est_state *s, const fc_sensor *sensor)
     const est_gains *gn;
     int64_t t_us = sensor->t_us, gap;
     float dt, g, qw, qx, qy, qz, ax, ay, az, cx, cy, cz, fx, fy, fz, gc[3], gx, gy, gz, px, py,
-        pz, h, vx, vy, vz, a2, c, f, nw, nx, ny, nz, n, tx, ty, tz, fnz;
+        pz, h, vx, vy, vz, nw, nx, ny, nz, n, tx, ty, tz, fnz;
     int gps_mode;
     if (fields & FC_FIELDS_RESET)
         est_reset(s);
@@ -369,22 +369,16 @@ void est_update(est_state *s, const fc_sensor *sensor)
     vx = (0.5f * (gx + px) - s->bias[0] + cx) * h;
     vy = (0.5f * (gy + py) - s->bias[1] + cy) * h;
     vz = (0.5f * (gz + pz) - s->bias[2] + cz) * h;
-    a2 = vx * vx + vy * vy + vz * vz;
-    if (a2 < 1e-12f) {
-        c = 1.0f - 0.5f * a2;
-        f = 1.0f - a2 / 6.0f;
-    } else {
-        float a = sqrtf(a2);
-        c = cosf(a);
-        f = sinf(a) / a;
+    {
+        /* from the q read at the top of the tick, as the Python filter */
+        float v[3] = {vx, vy, vz}, q0[4] = {qw, qx, qy, qz}, e[4], p[4];
+        quat_exp_v(v, e);
+        quat_mul(q0, e, p);
+        nw = p[0];
+        nx = p[1];
+        ny = p[2];
+        nz = p[3];
     }
-    vx *= f;
-    vy *= f;
-    vz *= f;
-    nw = qw * c - qx * vx - qy * vy - qz * vz;
-    nx = qw * vx + qx * c + qy * vz - qz * vy;
-    ny = qw * vy - qx * vz + qy * c + qz * vx;
-    nz = qw * vz + qx * vy - qy * vx + qz * c;
     n = 1.0f / sqrtf(nw * nw + nx * nx + ny * ny + nz * nz);
     if (nw < 0.0f)
         n = -n;

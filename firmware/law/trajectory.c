@@ -58,7 +58,7 @@ void tg_step(tg_state *s, const float q_r[4], const float hedge_C[3], float q_c[
              float omega_c[3], float omega_c_dot[3])
 {
     float wx = s->omega_c[0], wy = s->omega_c[1], wz = s->omega_c[2];
-    float u[3], nx, ny, nz, h, vx, vy, vz, a2, c, f, qw, qx, qy, qz, nw, nqx, nqy, nqz, n;
+    float u[3], nx, ny, nz, h, vx, vy, vz, nw, nqx, nqy, nqz, n;
     float dt = s->dt;
     int i;
     tg_acceleration(s, q_r, s->q_c, s->omega_c, u);
@@ -87,26 +87,15 @@ void tg_step(tg_state *s, const float q_r[4], const float hedge_C[3], float q_c[
     vx = (wx + nx) * h;
     vy = (wy + ny) * h;
     vz = (wz + nz) * h;
-    a2 = vx * vx + vy * vy + vz * vz;
-    if (a2 < 1e-12f) {
-        c = 1.0f - 0.5f * a2;
-        f = 1.0f - a2 / 6.0f;
-    } else {
-        float a = sqrtf(a2);
-        c = cosf(a);
-        f = sinf(a) / a;
+    {
+        float v[3] = {vx, vy, vz}, e[4], p[4];
+        quat_exp_v(v, e);
+        quat_mul(q_c, e, p);
+        nw = p[0];
+        nqx = p[1];
+        nqy = p[2];
+        nqz = p[3];
     }
-    vx *= f;
-    vy *= f;
-    vz *= f;
-    qw = s->q_c[0];
-    qx = s->q_c[1];
-    qy = s->q_c[2];
-    qz = s->q_c[3];
-    nw = qw * c - qx * vx - qy * vy - qz * vz;
-    nqx = qw * vx + qx * c + qy * vz - qz * vy;
-    nqy = qw * vy - qx * vz + qy * c + qz * vx;
-    nqz = qw * vz + qx * vy - qy * vx + qz * c;
     n = 1.0f / sqrtf(nw * nw + nqx * nqx + nqy * nqy + nqz * nqz);
     s->q_c[0] = nw * n;
     s->q_c[1] = nqx * n;
