@@ -281,6 +281,29 @@ def event_record(ev) -> Event:
     return e
 
 
+class Stream:
+    """A sensor stream as the C records: ``frames`` (SensorFrames) and ``gps`` (per tick a
+    GpsFrame to hand over before it, or None) as numpy arrays of fc_sensor / fc_gps."""
+
+    def __init__(self, frames, gps) -> None:
+        self.n = len(frames)
+        self.sensors = np.array(
+            [
+                (f.t_us, f.accel_B_m_s2, f.gyro_B_rad_s, f.mag_B_gauss, f.abs_pressure_hPa,
+                 f.diff_pressure_hPa, f.pressure_alt_m, f.temperature_degC,
+                 f.fields_updated & 0xFFFFFFFF)
+                for f in frames
+            ],
+            dtype=SENSOR_DTYPE,
+        )  # fmt: skip
+        self.gps = np.zeros(self.n, dtype=GPS_DTYPE)
+        self.has_gps = np.zeros(self.n, dtype=np.uint8)
+        for k, fix in enumerate(gps):
+            if fix is not None:
+                self.gps[k] = (fix.t_us, fix.vel_N_m_s)
+                self.has_gps[k] = 1
+
+
 class CFlightCore:
     """The C flight core behind the calls of ``controller.flight_core.FlightCore``.
 
@@ -382,48 +405,30 @@ class CFlightCore:
         """Step ``frames`` (SensorFrames, in order) in one C call, ``gps[k]`` (a GpsFrame or
         None) handed over before frame k; the log rows of every tick, shape (n, 2 + 57), as
         ``log_row`` gives them (float64 of the float32 values)."""
-        n = len(frames)
-        s = np.array(
-            [
-                (
-                    f.t_us,
-                    f.accel_B_m_s2,
-                    f.gyro_B_rad_s,
-                    f.mag_B_gauss,
-                    f.abs_pressure_hPa,
-                    f.diff_pressure_hPa,
-                    f.pressure_alt_m,
-                    f.temperature_degC,
-                    f.fields_updated & 0xFFFFFFFF,
-                )
-                for f in frames
-            ],
-            dtype=SENSOR_DTYPE,
-        )
-        g = np.zeros(n, dtype=GPS_DTYPE)
-        has = np.zeros(n, dtype=np.uint8)
-        for k, fix in enumerate(gps):
-            if fix is not None:
-                g[k] = (fix.t_us, fix.vel_N_m_s)
-                has[k] = 1
-        times = np.zeros((n, 2), dtype=np.int64)
-        values = np.zeros((n, LOG_N), dtype=np.float32)
+        stream = Stream(frames, gps)
+        times = np.zeros((stream.n, 2), dtype=np.int64)
+        values = np.zeros((stream.n, LOG_N), dtype=np.float32)
+        self.replay_stream(stream, 0, stream.n, times, values)
+        return np.hstack([times.astype(float), values.astype(float)])
+
+    def replay_stream(self, stream: Stream, start: int, n: int, times=None, values=None) -> None:
+        """Step ticks start .. start + n of a ``Stream`` in one C call (``times`` (n, 2) int64
+        and ``values`` (n, 57) float32 arrays receive the log rows when given)."""
         done = self.lib.fc_replay(
             self.core,
-            s.ctypes.data,
-            g.ctypes.data,
-            has.ctypes.data,
+            stream.sensors[start:].ctypes.data,
+            stream.gps[start:].ctypes.data,
+            stream.has_gps[start:].ctypes.data,
             n,
             None,
-            times.ctypes.data,
-            values.ctypes.data,
+            None if times is None else times.ctypes.data,
+            None if values is None else values.ctypes.data,
         )
         if done != n:
             raise ValueError(
-                f"fc_replay stopped at tick {done} (t = {frames[done].t_us} µs): "
+                f"fc_replay stopped at tick {start + done}: "
                 f"{self.lib.fc_error_text(self.core).decode()}"
             )
-        return np.hstack([times.astype(float), values.astype(float)])
 
     def log_row(self) -> tuple:
         """The last tick's row of ``VEHICLE_LOG_COLUMNS`` (float32 values; NaN where the
