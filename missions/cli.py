@@ -1,4 +1,5 @@
-"""The ``quadhil`` command line: ``quadhil demo | run | plant | vehicle | bench | evaluate``.
+"""The ``quadhil`` command line: ``quadhil demo | run | plant | vehicle | bench | evaluate |
+campaign | link``.
 
 Each subcommand lives in the package that owns it and exposes ``add_arguments(parser)`` and
 ``main(args) -> int``. Only the chosen subcommand is imported, so ``quadhil vehicle`` does not
@@ -18,6 +19,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "vehicle": ("controller.cli", "the vehicle process: the controller on the HIL link"),
     "bench": ("missions.bench", "speed figures, each beside its reference measured in the run"),
     "evaluate": ("missions.evaluate", "scenario matrix flown by each control law; scorecard"),
+    "campaign": ("missions.campaign_cli", "thousands of randomized flights, local or on Dask"),
     "link": ("hil_bridge.cli", "link utilities: serial budget, connection-string check"),
 }
 

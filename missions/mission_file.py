@@ -220,6 +220,11 @@ def parse_mission(text: str, *, source: str = "<mission>", **overrides: Any) -> 
     return _build(doc, source, overrides)
 
 
+def mission_from_tables(doc: Mapping[str, Any], *, source: str = "<mission>") -> Mission:
+    """A mission from its TOML tables as ``tomllib`` reads them (e.g. a campaign's flight)."""
+    return _build(doc, source, {})
+
+
 _TOP_KEYS = ("mission", "vehicle", "sensors", "design", "controller", "event")
 
 
