@@ -122,7 +122,7 @@ def _worst(rows: Sequence[Mapping[str, Any]], criteria: Mapping[str, float]) -> 
 def write_report(campaign: Campaign, out: Path, run: Any = None) -> dict[str, Any]:
     """Write report.md, report.json, plots/ and worst/ of ``out``; returns the JSON."""
     from missions.campaign_file import CampaignError
-    from missions.mission_file import mission_from_tables
+    from missions.mission_file import tables_to_toml
 
     path = out / RESULTS_FILE
     if not path.exists():
@@ -148,9 +148,9 @@ def write_report(campaign: Campaign, out: Path, run: Any = None) -> dict[str, An
         listed = []
         for k in entry["worst"]:
             flight = campaign.flight(k)
-            mission = mission_from_tables(flight.tables, source=flight.source)
             file = worst_dir / f"flight-{k:05d}.toml"
-            file.write_text(mission.to_toml(), encoding="utf-8")
+            note = f"flight {k} of campaign {campaign.name} ({campaign.source}), law {flight.law}"
+            file.write_text(tables_to_toml(flight.tables, note), encoding="utf-8")
             r = by_index[k]
             listed.append(
                 {

@@ -599,6 +599,21 @@ class _Ctx:
 
 
 # -- writing ------------------------------------------------------------------------------
+def tables_to_toml(doc: Mapping[str, Any], header: str = "") -> str:
+    """TOML text of mission tables (``[mission]`` ... and ``[[event]]``) that parses back to
+    the very same tables (``mission_from_tables`` of either flies the same flight; unlike
+    ``Mission.to_toml``, no default is written, so none is rounded through float32)."""
+    lines = [f"# {line}" for line in header.splitlines()]
+    for name in _TOP_KEYS:
+        if name not in doc:
+            continue
+        rows = doc[name] if name == "event" else [doc[name]]
+        for table in rows:
+            lines += ["", f"[[{name}]]" if name == "event" else f"[{name}]"]
+            lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
 def _toml_value(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
