@@ -19,6 +19,7 @@ PARTS: tuple[tuple[str, str], ...] = (
     ("controller", "controller.bench"),
     ("firmware", "missions.bench_firmware"),
     ("sitl", "missions.bench_sitl"),
+    ("campaign", "missions.bench_campaign"),
 )
 
 
