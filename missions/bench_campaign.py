@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from missions.campaign_engine import DaskEngine, LocalEngine, run_campaign
+from missions.campaign_engine import DaskEngine, LocalEngine, local_dask_cluster, run_campaign
 from missions.campaign_file import load_campaign
 
 
@@ -26,18 +26,7 @@ def _warm() -> None:
 
 
 def _dask_rate(campaign, n_workers: int, out: Path) -> float:
-    from distributed import Client, LocalCluster
-
-    with (
-        LocalCluster(
-            n_workers=n_workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        ) as cluster,
-        Client(cluster) as client,
-    ):
+    with local_dask_cluster(n_workers) as client:
         client.run(_warm)
         run = run_campaign(campaign, out, DaskEngine(client=client), progress=None)
     return run.flown / run.wall_s * 60.0

@@ -45,28 +45,59 @@ class CampaignRunError(RuntimeError):
 
 
 # -- one flight ---------------------------------------------------------------------------
-def fly_flight(flight: Flight) -> Row:
-    """Fly one flight in memory and return its row (never raises for a failed flight)."""
+class FlightTimeout(Exception):
+    """A flight took more wall time than its limit."""
+
+
+def timeout_for(flight: Flight) -> float:
+    """Wall-time limit of one flight [s]: the runner's bound for a process flight."""
+    return 60.0 + 20.0 * float(flight.tables["mission"]["duration_s"])
+
+
+def fly_flight(flight: Flight, timeout_s: float | None = None) -> Row:
+    """Fly one flight in memory and return its row (never raises for a failed flight).
+
+    timeout_s : wall-time limit (default ``timeout_for``), enforced by SIGALRM where the
+    flight runs in a process's main thread (local engine); a Dask task runs in a worker
+    thread, where no signal can interrupt it.
+    """
     from missions.mission_file import mission_from_tables
     from missions.runner import RunOptions, run_mission
 
     row: Row = {"flight": flight.index, "sample": flight.sample, "law": flight.law}
     row.update(flight.values)
+    limit = timeout_for(flight) if timeout_s is None else timeout_s
+    alarm = threading.current_thread() is threading.main_thread()
     with _FLIGHT_LOCK:
         t0 = time.perf_counter()
         scratch = Path(tempfile.mkdtemp(prefix=f"quadhil-flight-{flight.index}-"))
+        old = signal.signal(signal.SIGALRM, _raise_timeout) if alarm else None
         try:
+            if alarm:
+                signal.setitimer(signal.ITIMER_REAL, limit)
             mission = mission_from_tables(flight.tables, source=flight.source)
             options = RunOptions(out_dir=scratch, progress=None, plots=False, gcs_url=None)
             result = run_mission(mission, options)
             row.update(flight_figures(result, mission))
             row["status"], row["message"] = flight_status(result.metrics)
+        except FlightTimeout:
+            row["status"], row["message"] = "timed out", f"no end after {limit:g} s of wall time"
         except Exception as exc:  # the row says what went wrong; the campaign goes on
-            row["status"], row["message"] = "failed", f"{type(exc).__name__}: {exc}"
+            if isinstance(exc.__cause__, FlightTimeout):  # the runner wrapped it
+                row["status"], row["message"] = "timed out", f"no end after {limit:g} s"
+            else:
+                row["status"], row["message"] = "failed", f"{type(exc).__name__}: {exc}"
         finally:
+            if alarm:
+                signal.setitimer(signal.ITIMER_REAL, 0.0)
+                signal.signal(signal.SIGALRM, old)
             shutil.rmtree(scratch, ignore_errors=True)
         row["wall_s"] = time.perf_counter() - t0
     return row
+
+
+def _raise_timeout(signum, frame) -> None:
+    raise FlightTimeout
 
 
 def flight_figures(result: Any, mission: Any) -> dict[str, Any]:
@@ -232,6 +263,25 @@ class DaskEngine:
             fut = client.submit(fly_flight, flight, key=key, pure=False)
             running[fut.key] = (fut, flight)
             ac.add(fut)
+
+
+@contextlib.contextmanager
+def local_dask_cluster(n_workers: int) -> Iterator[Any]:
+    """A client of a ``distributed.LocalCluster`` of ``n_workers`` worker processes, one
+    thread each, on 127.0.0.1 (no dashboard): a Dask cluster on this machine."""
+    from distributed import Client, LocalCluster
+
+    with (
+        LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield client
 
 
 # -- the driver ---------------------------------------------------------------------------

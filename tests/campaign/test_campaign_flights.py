@@ -14,7 +14,14 @@ from pathlib import Path
 import pytest
 from campaign_helpers import without_wall, write_campaign
 
-from missions.campaign_engine import DaskEngine, LocalEngine, flight_figures, run_campaign
+from missions.campaign_engine import (
+    DaskEngine,
+    LocalEngine,
+    flight_figures,
+    fly_flight,
+    local_dask_cluster,
+    run_campaign,
+)
 from missions.campaign_file import load_campaign
 from missions.campaign_store import RESULTS_FILE, read_rows
 
@@ -41,18 +48,7 @@ def local_run(campaign, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def dask_client():
-    from distributed import Client, LocalCluster
-
-    with (
-        LocalCluster(
-            n_workers=2,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        ) as cluster,
-        Client(cluster) as client,
-    ):
+    with local_dask_cluster(2) as client:  # a real distributed.LocalCluster, 2 processes
         yield client
 
 
@@ -171,3 +167,14 @@ def test_a_worst_flight_s_mission_file_re_flies_it_alone(local_run, campaign, tm
     # THEN the figures are the campaign row's, exactly
     row = rows[worst["flight"]]
     assert flight_figures(result, mission) == {k: row[k] for k in flight_figures(result, mission)}
+
+
+def test_a_flight_over_its_wall_time_limit_is_a_timed_out_row(campaign):
+    import plant.simulator_link  # noqa: F401  (imported before the clock starts)
+
+    # GIVEN a 1.3 s flight WHEN its wall-time limit is 0.2 s
+    row = fly_flight(campaign.flight(1), timeout_s=0.2)
+    # THEN a row that says so, with the flight's parameters and no figures
+    assert row["status"] == "timed out" and "0.2 s" in row["message"]
+    assert row["mass_kg"] == campaign.flight(1).values["mass_kg"] and "rms_err_deg" not in row
+    assert 0.2 <= row["wall_s"] < 5.0
