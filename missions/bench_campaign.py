@@ -2,7 +2,7 @@
 two Dask workers (a ``distributed.LocalCluster`` of worker processes, one thread each) and on
 the local engine (two processes), measured side by side in one run.
 
-The flights are the first samples of the shipped ``robustness-200`` (7 s each, the four laws).
+The flights are the first samples of the shipped ``robustness-200`` (5.2 s each, the four laws).
 Dask workers are started and have imported the flight code before the clock starts (a cluster
 outlives a campaign); the local engine's time includes starting its processes (it starts them
 per campaign). The load average at the start is reported beside the figures, because the

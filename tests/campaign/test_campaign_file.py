@@ -157,3 +157,11 @@ def test_distributions_draw_inside_their_support_with_their_shape():
 def test_every_sample_draws_its_own_mission_seed():
     seeds = {draw_sample(1, k, {})["seed"] for k in range(50)}
     assert len(seeds) == 50 and all(0 <= s < 2**32 for s in seeds)
+
+
+def test_the_shipped_campaigns_load():
+    # GIVEN robustness-200 (every sample checked) and the cluster-sized robustness-5000
+    small = load_campaign("robustness-200")
+    assert small.n_flights == 200 and small.laws == ("paper", "paper-baseline", "px4", "lee")
+    big = load_campaign("robustness-5000", check_samples=False)
+    assert big.n_flights == 5000 and big.criteria == PAPER_CRITERIA
