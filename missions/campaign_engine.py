@@ -45,8 +45,9 @@ class CampaignRunError(RuntimeError):
 
 
 # -- one flight ---------------------------------------------------------------------------
-class FlightTimeout(Exception):
-    """A flight took more wall time than its limit."""
+class FlightTimeout(BaseException):
+    """A flight took more wall time than its limit (a BaseException, as KeyboardInterrupt:
+    the runner's ``except Exception`` handlers do not turn it into another error)."""
 
 
 def timeout_for(flight: Flight) -> float:
@@ -83,10 +84,7 @@ def fly_flight(flight: Flight, timeout_s: float | None = None) -> Row:
         except FlightTimeout:
             row["status"], row["message"] = "timed out", f"no end after {limit:g} s of wall time"
         except Exception as exc:  # the row says what went wrong; the campaign goes on
-            if isinstance(exc.__cause__, FlightTimeout):  # the runner wrapped it
-                row["status"], row["message"] = "timed out", f"no end after {limit:g} s"
-            else:
-                row["status"], row["message"] = "failed", f"{type(exc).__name__}: {exc}"
+            row["status"], row["message"] = "failed", f"{type(exc).__name__}: {exc}"
         finally:
             if alarm:
                 signal.setitimer(signal.ITIMER_REAL, 0.0)
