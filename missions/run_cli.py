@@ -73,6 +73,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="udpout:127.0.0.1:14550",
         help="extra ground link of the vehicle for QGC/MAVProxy ('' for none)",
     )
+    p.add_argument(
+        "--vehicle-program",
+        choices=("python", "firmware"),
+        default="python",
+        help="the vehicle this runner starts: quadhil vehicle (python) or the C firmware's "
+        "host build (firmware: built with make -C firmware host if needed)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -93,6 +100,7 @@ def main(args: argparse.Namespace) -> int:
         baud=args.baud,
         gcs_url=args.gcs or None,
         progress=None if args.quiet else sys.stderr,
+        vehicle_program=args.vehicle_program,
     )
     previous = signal.signal(signal.SIGTERM, _interrupt)  # stop as Ctrl-C does: logs kept
     try:

@@ -75,6 +75,8 @@ class RunOptions:
     gcs_url : an extra ground link of the vehicle (QGroundControl, MAVProxy); None: none.
     progress : stream for progress lines (None: quiet).
     plots : write plots/*.png (batch runs may skip them).
+    vehicle_program : "python" (``quadhil vehicle``) or "firmware" (the C firmware's host
+        build, ``missions.fw_vehicle``).
     """
 
     out_dir: Path
@@ -89,6 +91,7 @@ class RunOptions:
     progress: TextIO | None = field(default=sys.stderr, repr=False)
     python: str = sys.executable
     plots: bool = True
+    vehicle_program: str = "python"
 
 
 @dataclass(frozen=True)
@@ -124,6 +127,12 @@ def run_mission(mission: Mission, options: RunOptions) -> RunResult:
     out.mkdir(parents=True, exist_ok=True)
     (out / "mission.toml").write_text(mission.to_toml(), encoding="utf-8")
     t0 = time.perf_counter()
+    firmware = options.vehicle_program == "firmware"
+    if firmware and (mission.link == "memory" or options.plant_url or options.vehicle_url):
+        raise RunError(
+            "--vehicle-program firmware flies over --link serial or udp with a plant this "
+            "runner starts (no --plant / --vehicle)"
+        )
     aborted = None
     try:
         if mission.link == "memory":
@@ -134,6 +143,8 @@ def run_mission(mission: Mission, options: RunOptions) -> RunResult:
         extra, aborted = exc.extra, exc.reason
     except KeyboardInterrupt:  # Ctrl-C, or SIGTERM through run_cli: the processes were stopped
         extra, aborted = {}, "interrupted"
+    if firmware:
+        _firmware_finish(mission, out, extra, aborted)
     wall_s = time.perf_counter() - t0
     return _outputs(mission, out, extra, wall_s, options, aborted)
 
@@ -344,6 +355,35 @@ def _vehicle_model_file(mission: Mission, out: Path) -> Path:
     return path
 
 
+def _firmware_argv(
+    mission: Mission, options: RunOptions, hil_url: str, api_port: int, out: Path
+) -> list[str]:
+    from missions import fw_vehicle
+
+    try:
+        program = fw_vehicle.build_host()
+        ground = f"udpout:127.0.0.1:{api_port}"
+        return fw_vehicle.vehicle_argv(program, mission, hil_url, ground, out)
+    except fw_vehicle.FirmwareError as exc:
+        raise RunError(f"{mission.name}: {exc}") from None
+
+
+def _firmware_finish(
+    mission: Mission, out: Path, extra: dict[str, Any], aborted: str | None
+) -> None:
+    """The firmware's tick log as ``vehicle.csv`` and its counters into ``extra`` (a flight
+    cut short keeps whatever the firmware left)."""
+    from missions import fw_vehicle
+
+    try:
+        counters = fw_vehicle.finish(out)
+    except fw_vehicle.FirmwareError as exc:
+        if aborted is None:
+            raise RunError(f"{mission.name}: {exc}") from None
+        return
+    extra.setdefault("link_counters", {})["firmware"] = counters
+
+
 def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str, Any]:
     from controller.parameters import PARAM_SPECS
     from missions.mavsdk_driver import DriverError, VehicleDriver
@@ -394,6 +434,8 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                         "--summary-json",
                         str(out / "vehicle_summary.json"),
                     ]
+                if options.vehicle_program == "firmware":  # the C firmware instead
+                    argv = _firmware_argv(mission, options, vehicle_hil, api_port, out)
                 vehicle = _start("vehicle", argv, out / "vehicle.log", options)
                 _say(
                     options,
