@@ -113,14 +113,16 @@ def flight_figures(result: Any, mission: Any) -> dict[str, Any]:
 
 
 def flight_status(metrics: dict[str, Any]) -> tuple[str, str]:
-    """(status, message) of a flown flight: the runner's verdict when metrics.json has one,
-    else "ok" (the flight ran to its end and its figures were computed)."""
-    verdict = metrics.get("status")
-    if verdict is None:
+    """(status, message) of a flown flight: the runner's verdict (``metrics["status"]``: ok,
+    lost control, link lost, aborted; ``metrics["verdict"]``: its reason and time), or "ok"
+    from a runner that judges no verdict (the flight ran to its end, its figures computed)."""
+    status = metrics.get("status")
+    if status is None:
         return "ok", ""
-    if isinstance(verdict, dict):
-        return str(verdict.get("status", "ok")), str(verdict.get("message", ""))
-    return str(verdict), str(metrics.get("status_message", ""))
+    verdict = metrics.get("verdict") or {}
+    reason, t_s = str(verdict.get("reason") or ""), verdict.get("t_s")
+    when = f"at t = {t_s:.3f} s: " if reason and t_s is not None else ""
+    return str(status), when + reason
 
 
 def _failed_row(flight: Flight, message: str) -> Row:

@@ -79,3 +79,15 @@ def test_spearman_rank_correlation():
     assert math.isclose(spearman(x, [math.exp(v) for v in x]), 1.0)  # any monotone map
     assert math.isclose(spearman(x, [-v for v in x]), -1.0)
     assert spearman(x, [1.0] * 6) is None  # a constant has no rank order
+
+
+def test_a_row_s_status_is_the_runner_s_verdict():
+    from missions.campaign_engine import flight_status
+
+    lost = {
+        "status": "lost control",
+        "verdict": {"status": "lost control", "t_s": 3.214, "reason": "attitude error 97.3 deg"},
+    }
+    assert flight_status(lost) == ("lost control", "at t = 3.214 s: attitude error 97.3 deg")
+    assert flight_status({"status": "ok", "verdict": {"status": "ok"}}) == ("ok", "")
+    assert flight_status({"tracking": {}}) == ("ok", "")  # a runner without verdicts
