@@ -49,6 +49,7 @@ from controller.vehicle_api import (
     MODE_MISSION,
     MODE_OFFBOARD,
     MODE_STABILIZED,
+    BatteryReading,
     CommandResult,
     FlightMode,
     OffboardSetpoint,
@@ -66,6 +67,7 @@ from hil_bridge.records import (
 _ZEROS16 = (0.0,) * N_CONTROLS
 _ZEROS12 = (0.0,) * (N_CONTROLS - 4)  # the unused channels after the four motors
 
+SUPPORTED_MODES = (MODE_STABILIZED, MODE_MISSION, MODE_HOLD, MODE_OFFBOARD)
 AIRBORNE_HEIGHT_M = 0.25  # above this at arming the design rotor model starts at hover trim
 TRUTH_STALE_US = 20_000  # older ground truth: the complementary filter stands in
 
@@ -176,6 +178,8 @@ class FlightCore:
         self._have_sensor = False
         self.last_sensor = None
         self.last_truth = None
+        self.last_gps = None
+        self.battery: BatteryReading | None = None
         self._offboard: OffboardSetpoint | None = None
         self._q_r: quat.Quat = quat.IDENTITY
         self._ref_version = -1
@@ -286,9 +290,10 @@ class FlightCore:
         return CommandResult(True)
 
     def set_mode(self, mode: FlightMode) -> CommandResult:
-        if mode not in (MODE_STABILIZED, MODE_MISSION, MODE_HOLD, MODE_OFFBOARD):
-            return CommandResult(False, f"mode {mode} not supported (stabilized, mission, hold, "
-                                 "offboard)")
+        if mode not in SUPPORTED_MODES:
+            names = ", ".join(str(m) for m in SUPPORTED_MODES)
+            return CommandResult(False, f"mode {mode} not supported (this vehicle flies {names};"
+                                 " it has no position controller)")
         if mode == MODE_OFFBOARD and self._offboard is None:
             return CommandResult(False, "offboard needs a set point first (SET_ATTITUDE_TARGET)")
         if mode != self.mode and self._flying:
@@ -311,6 +316,9 @@ class FlightCore:
     def clear_mission(self) -> CommandResult:
         self.sequencer.clear()
         return CommandResult(True)
+
+    def mission_events(self) -> tuple[ControllerEvent, ...]:
+        return self.sequencer.items
 
     def set_mission_current(self, seq: int) -> CommandResult:
         try:
@@ -360,6 +368,9 @@ class FlightCore:
             landed=not self._flying or (h is not None and h < 0.1),
             mission_current=self.sequencer.current,
             mission_count=len(self.sequencer.items),
+            gps=self.last_gps,
+            battery=self.battery,
+            motor_u=self._log[self._i_u1:self._i_u1 + 4] if self._flying else (0.0,) * 4,
         )
 
     # -- the tick ------------------------------------------------------------------------
@@ -370,6 +381,7 @@ class FlightCore:
     _est_ok = False
     _cmd_last: tuple = (quat.IDENTITY, (0.0, 0.0, 0.0), quat.IDENTITY)  # q_c, ω_c, q
     _i_thrust = VEHICLE_LOG_COLUMNS.index("thrust_cmd_N")
+    _i_u1 = VEHICLE_LOG_COLUMNS.index("u1")
 
     def step(self, sensor, truth=None):
         """One tick: a ``SensorFrame`` (and the latest ``GroundTruthFrame`` or None) in, the
@@ -428,8 +440,14 @@ class FlightCore:
         self._vz_est = est.vz_up_m_s if est.vz_up_m_s is not None else 0.0
 
     def set_gps(self, gps) -> None:
-        """The latest HIL_GPS fix, for the estimator's acceleration compensation."""
+        """The latest HIL_GPS fix, for the estimator's acceleration compensation (and the
+        ground link's position telemetry)."""
+        self.last_gps = gps
         self.estimator.gps(gps)
+
+    def set_battery(self, reading: BatteryReading) -> None:
+        """The latest battery measurement (ground telemetry only: the law does not use it)."""
+        self.battery = reading
 
     def _start_flight(self, t: int) -> None:
         """First armed tick: everything starts from the current estimate (see module doc)."""

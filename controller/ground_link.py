@@ -40,11 +40,13 @@ from dataclasses import dataclass, fields
 
 from pymavlink.dialects.v20 import common as mav
 
+from controller import ground_link_streams as gs
 from controller import ground_link_telemetry as tm
 from controller.ground_link_commands import CommandHandler
 from controller.ground_link_mission import MissionProtocol
 from controller.ground_link_offboard import Offboard, decode_setpoint
 from controller.ground_link_params import ParamProtocol
+from controller.ground_link_status import StateAnnouncer
 from controller.vehicle_api import MODE_HOLD, MODE_OFFBOARD, VehicleControl, VehicleTelemetry
 from hil_bridge import MavLink, open_transport
 from hil_bridge.codec import CRC_EXTRA, HEADER_LEN
@@ -52,6 +54,7 @@ from hil_bridge.codec import CRC_EXTRA, HEADER_LEN
 log = logging.getLogger(__name__)
 
 SEVERITY_WARNING = mav.MAV_SEVERITY_WARNING
+SEVERITY_INFO = mav.MAV_SEVERITY_INFO
 STATUSTEXT_CHUNK = 50  # bytes of text per STATUSTEXT frame
 STATUSTEXT_MAX_CHUNKS = 20
 PEER_TIMEOUT_S = 5.0  # a ground peer unheard for this long no longer counts
@@ -304,6 +307,8 @@ class GroundLink:
         self.system_id = system_id
         self.component_id = component_id
         self.home = home
+        self.position = gs.HomeTracker(home)  # home, reset on arming (PX4)
+        self.announcer = StateAnnouncer()
         self.c = _Counters()
         self.streams = Streams(rates, {tm.NAMED_VALUE_FLOAT: len(tm.ESTIMATE_NAMES)})
         self._estimate_index = 0  # the next NAMED_VALUE_FLOAT of the round robin
@@ -434,6 +439,7 @@ class GroundLink:
             if now_s >= self._state_due:
                 self._state_due = now_s + self._state_period_s
                 tel = self._poll_state(tel, now_s)
+            self._announce(tel)
             hb_state = (tel.armed, tel.mode.custom_mode)
             if self._state_dirty or hb_state != self._last_hb_state:
                 self._state_dirty = False
@@ -474,6 +480,13 @@ class GroundLink:
             return self._offboard_lost(tel, now_s)
         return tel
 
+    def _announce(self, tel: VehicleTelemetry) -> None:
+        """INFO texts on arm / mode / adaptation changes; HOME_POSITION when home is reset."""
+        for text in self.announcer.changes(tel):
+            self.status_text(SEVERITY_INFO, text)
+        if self.position.update(tel):
+            self.broadcast(gs.home_position(tel, self.position))
+
     def _offboard_lost(self, tel: VehicleTelemetry, now_s: float) -> VehicleTelemetry:
         last = self.offboard.last_s
         silence = "no set point yet" if last is None else f"none for {now_s - last:.2f} s"
@@ -502,8 +515,14 @@ class GroundLink:
             return tm.named_estimates(tel)
         if msg_id == tm.SYS_STATUS:
             return [self._sys_status(tel, now_s)]
-        if msg_id == tm.HOME_POSITION:
-            return [tm.home_position(self.home, tel)]
+        builder = gs.BUILDERS.get(msg_id)
+        if builder is not None:
+            msg = builder(tel, self.position)
+            return [] if msg is None else [msg]
+        builder = gs.SIMPLE_BUILDERS.get(msg_id)
+        if builder is not None:
+            msg = builder(tel)
+            return [] if msg is None else [msg]
         if msg_id == tm.AUTOPILOT_VERSION:
             return [tm.autopilot_version()]
         msg = _BUILDERS[msg_id](tel)
@@ -556,8 +575,10 @@ class GroundLink:
         return self.vehicle.telemetry()
 
     def state_changed(self) -> None:
-        """An accepted command changed arm state or mode: one extra HEARTBEAT now."""
+        """An accepted command changed arm state or mode: one extra HEARTBEAT now (and the
+        change is announced as by external command)."""
         self._state_dirty = True
+        self.announcer.by_command()
 
     def mission_changed(self) -> None:
         """The mission or its current item changed: MISSION_CURRENT now."""

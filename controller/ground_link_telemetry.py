@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 from pymavlink.dialects.v20 import common as mav
 
+from controller import ground_link_streams as gs
 from controller.quat import to_euler_zyx as euler_zyx  # ATTITUDE's angles
 from controller.vehicle_api import MODE_MISSION, VehicleTelemetry
 
@@ -64,6 +65,10 @@ STREAM_NAMES: dict[int, str] = {
     AUTOPILOT_VERSION: "AUTOPILOT_VERSION",
 }
 
+# The position, GPS, battery, output and estimator streams at PX4's rates.
+DEFAULT_RATES_HZ.update(gs.RATES_HZ)
+STREAM_NAMES.update(gs.NAMES)
+
 # NAMED_VALUE_FLOAT names (<= 10 characters) of the adaptive estimates Θ̂, Λ̂, τ̂_d.
 ESTIMATE_NAMES: tuple[str, ...] = (
     "theta1", "theta2", "theta3",
@@ -84,6 +89,8 @@ S_ALT_CTRL = mav.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
 S_MOTORS = mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
 S_AHRS = mav.MAV_SYS_STATUS_AHRS
 S_PREARM = mav.MAV_SYS_STATUS_PREARM_CHECK
+S_GPS = mav.MAV_SYS_STATUS_SENSOR_GPS
+S_BATTERY = mav.MAV_SYS_STATUS_SENSOR_BATTERY
 _CONTROL_BITS = S_RATE_CTRL | S_ATT_CTRL | S_ALT_CTRL | S_MOTORS
 
 # HIGHRES_IMU.fields_updated bits.
@@ -146,7 +153,11 @@ def sensor_bits(tel: VehicleTelemetry) -> tuple[int, int, int]:
         present |= S_MAG
     if tel.abs_pressure_hPa is not None:
         present |= S_BARO
-    enabled |= present & (S_GYRO | S_ACCEL | S_MAG | S_BARO)
+    if tel.gps is not None:
+        present |= S_GPS
+    if tel.battery is not None:
+        present |= S_BATTERY
+    enabled |= present & (S_GYRO | S_ACCEL | S_MAG | S_BARO | S_GPS | S_BATTERY)
     if tel.q_NB is not None:
         enabled |= S_AHRS
     if tel.armed:
@@ -158,12 +169,13 @@ def sensor_bits(tel: VehicleTelemetry) -> tuple[int, int, int]:
 def sys_status(
     tel: VehicleTelemetry, load_permille: int, drop_rate_cpct: int, errors_comm: int
 ) -> mav.MAVLink_sys_status_message:
-    """SYS_STATUS: sensor bits, main-loop load [0.1 %], link drop rate [0.01 %]; no battery."""
+    """SYS_STATUS: sensor bits, main-loop load [0.1 %], battery (voltage [mV], current [cA],
+    remaining [%]; unknown before the first measurement), link drop rate [0.01 %]."""
     present, enabled, health = sensor_bits(tel)
     return mav.MAVLink_sys_status_message(
         present, enabled, health,
         max(0, min(1000, load_permille)),
-        UINT16_MAX, -1, -1,  # battery voltage / current / remaining: not measured
+        *gs.battery_fields(tel),
         max(0, min(10000, drop_rate_cpct)), min(errors_comm, UINT16_MAX),
         0, 0, 0, 0,
     )
@@ -283,14 +295,6 @@ def mission_current(tel: VehicleTelemetry) -> mav.MAVLink_mission_current_messag
     return mav.MAVLink_mission_current_message(seq, total, state, 1 if in_mission else 2)
 
 
-def home_position(home: Home, tel: VehicleTelemetry) -> mav.MAVLink_home_position_message:
-    """HOME_POSITION: the start point, origin of the local frame, level, heading north."""
-    return mav.MAVLink_home_position_message(
-        round(home.lat_deg * 1e7), round(home.lon_deg * 1e7), round(home.alt_m * 1000.0),
-        0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, tel.t_us,
-    )
-
-
 CAPABILITIES = (
     mav.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
     | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT
@@ -299,6 +303,8 @@ CAPABILITIES = (
     | mav.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
     | mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
 )
+"""What this vehicle does (and nothing it does not: no FENCE, RALLY, TERRAIN, FTP until
+served, no SET_POSITION_TARGET)."""
 
 
 def software_version() -> int:

@@ -25,7 +25,6 @@ One loop, one thread (like PX4's mc_att_control module around its AttitudeContro
 
 from __future__ import annotations
 
-import math
 import os
 import signal
 import sys
@@ -36,7 +35,9 @@ from typing import TextIO
 from pymavlink.dialects.v20 import common as mavlink
 
 from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+from controller.ground_link_streams import local_ne_m
 from controller.setup import VehicleSetup
+from controller.vehicle_api import BatteryReading
 from hil_bridge.link import MavLink
 from hil_bridge.lockstep import ControllerEnd
 from hil_bridge.records import ActuatorFrame
@@ -48,7 +49,6 @@ MAV_SEVERITY_WARNING = 4
 POLL_S = 0.002  # longest wait for a sensor frame before the ground link is serviced
 IDLE_POLL_S = 0.05  # without a ground link (poll returns as soon as a frame comes)
 TRUTH_REQUEST_S = 1.0  # repeat the truth-stream request this often while none arrives
-EARTH_RADIUS_M = 6_371_000.0  # PX4's local projection (plant.gps uses the same sphere)
 _NAN = float("nan")
 OBSERVED_PLANT_COLUMNS: tuple[str, ...] = (
     "t_us",
@@ -167,6 +167,8 @@ class Vehicle:
         while not self._stop:
             sensor = end.poll(wait)
             now = time.monotonic()
+            if end.other_messages:
+                self._other_messages()
             if sensor is not None:
                 core.set_gps(end.latest_gps)
                 act = core.step(sensor, end.latest_truth)
@@ -201,6 +203,19 @@ class Vehicle:
                 break
         return 0
 
+    def _other_messages(self) -> None:
+        """The plant's non-HIL messages: BATTERY_STATUS (its power module) feeds the core's
+        battery reading; the rest (COMMAND_ACKs of our requests ...) need nothing."""
+        queue = self.end.other_messages
+        while queue:
+            msg = queue.popleft()
+            if msg.get_type() == "BATTERY_STATUS" and msg.voltages[0] != 65535:
+                self.core.set_battery(BatteryReading(
+                    msg.voltages[0] * 1e-3, msg.current_battery * 1e-2,
+                    float(msg.current_consumed), msg.battery_remaining * 1e-2,
+                    self.core.t_us,
+                ))
+
     def _want_truth(self, now: float, t_us: int) -> None:
         truth = self.end.latest_truth
         if truth is not None and t_us - truth.t_us <= 2 * self.core.dt_us:
@@ -225,8 +240,7 @@ class Vehicle:
             if self._origin is None:
                 self._origin = (tr.lat_deg, tr.lon_deg)
             lat0, lon0 = self._origin
-            n = math.radians(tr.lat_deg - lat0) * EARTH_RADIUS_M
-            e = math.radians(tr.lon_deg - lon0) * EARTH_RADIUS_M * math.cos(math.radians(lat0))
+            n, e = local_ne_m(tr.lat_deg, tr.lon_deg, lat0, lon0)
             d = -(tr.alt_m - self.core.params.get("EST_GND_ALT"))
             q, w, v = tr.q_NB, tr.omega_B_rad_s, tr.vel_N_m_s
             row = (t_us, q[0], q[1], q[2], q[3], w[0], w[1], w[2], n, e, d, v[0], v[1], v[2],

@@ -14,6 +14,7 @@ from typing import NamedTuple, Protocol
 
 from controller.events import ControllerEvent
 from controller.param_table import ParamTable
+from hil_bridge.records import GpsFrame
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -26,12 +27,28 @@ PX4_MAIN_AUTO = 4
 PX4_MAIN_ACRO = 5
 PX4_MAIN_OFFBOARD = 6
 PX4_MAIN_STABILIZED = 7
+PX4_MAIN_RATTITUDE = 8
+PX4_SUB_AUTO_TAKEOFF = 2
 PX4_SUB_AUTO_LOITER = 3
 PX4_SUB_AUTO_MISSION = 4
+PX4_SUB_AUTO_RTL = 5
+PX4_SUB_AUTO_LAND = 6
+
+# PX4's mode names as pymavlink (``mavutil.px4_map``), MAVProxy and PX4's console spell them.
+PX4_MAIN_NAMES = {
+    PX4_MAIN_MANUAL: "MANUAL", PX4_MAIN_ALTCTL: "ALTCTL", PX4_MAIN_POSCTL: "POSCTL",
+    PX4_MAIN_AUTO: "AUTO", PX4_MAIN_ACRO: "ACRO", PX4_MAIN_OFFBOARD: "OFFBOARD",
+    PX4_MAIN_STABILIZED: "STABILIZED", PX4_MAIN_RATTITUDE: "RATTITUDE",
+}
+PX4_AUTO_NAMES = {
+    PX4_SUB_AUTO_TAKEOFF: "TAKEOFF", PX4_SUB_AUTO_LOITER: "LOITER",
+    PX4_SUB_AUTO_MISSION: "MISSION", PX4_SUB_AUTO_RTL: "RTL", PX4_SUB_AUTO_LAND: "LAND",
+}
 
 
 class FlightMode(NamedTuple):
-    """PX4 main/sub mode; ``custom_mode`` is what HEARTBEAT carries."""
+    """PX4 main/sub mode; ``custom_mode`` is what HEARTBEAT carries; ``str()`` is its PX4 name
+    (``ALTCTL``, ``MISSION``, ...)."""
 
     main: int
     sub: int = 0
@@ -39,6 +56,15 @@ class FlightMode(NamedTuple):
     @property
     def custom_mode(self) -> int:
         return (self.main << 16) | (self.sub << 24)
+
+    @property
+    def name(self) -> str:
+        if self.main == PX4_MAIN_AUTO:
+            return PX4_AUTO_NAMES.get(self.sub, f"AUTO.{self.sub}")
+        return PX4_MAIN_NAMES.get(self.main, f"mode {self.main}.{self.sub}")
+
+    def __str__(self) -> str:
+        return self.name
 
 
 MODE_STABILIZED = FlightMode(PX4_MAIN_STABILIZED)
@@ -67,6 +93,18 @@ class OffboardSetpoint:
     q_NB_sp: Quat | None
     omega_B_sp_rad_s: Vec3 | None
     thrust: float
+
+
+class BatteryReading(NamedTuple):
+    """The battery as the vehicle last measured it (the plant's BATTERY_STATUS on the HIL
+    link, like a power module): pack voltage [V], current [A], charge used [mAh], state of
+    charge [0, 1], simulation time [µs] of the sample."""
+
+    voltage_V: float
+    current_A: float
+    consumed_mAh: float
+    remaining: float
+    t_us: int
 
 
 @dataclass(frozen=True)
@@ -100,6 +138,9 @@ class VehicleTelemetry:
     landed: bool
     mission_current: int  # index of the next mission item to run (== count when done)
     mission_count: int
+    gps: GpsFrame | None = None  # the last HIL_GPS fix
+    battery: BatteryReading | None = None  # the last battery measurement
+    motor_u: tuple[float, float, float, float] | None = None  # ESC commands sent, [0, 1]
 
 
 class VehicleControl(Protocol):
@@ -124,6 +165,10 @@ class VehicleControl(Protocol):
         ...
 
     def clear_mission(self) -> CommandResult: ...
+
+    def mission_events(self) -> Sequence[ControllerEvent]:
+        """The mission held now, wherever it came from (mission file or upload)."""
+        ...
 
     def set_mission_current(self, seq: int) -> CommandResult:
         """Skip to item ``seq`` (events before it are not run)."""

@@ -41,6 +41,7 @@ from hil_bridge.records import (
 )
 from plant import frames
 from plant.baro import Baro
+from plant.battery import Battery, BatteryParams, BatteryState
 from plant.events import AttachPayload, DetachPayload, Disturbance, MotorEfficiency
 from plant.frames import BodyState
 from plant.gps import Gps, reproject
@@ -100,6 +101,10 @@ class Simulator:
         self.baro = Baro(s, gens[1])
         self.mag = Mag(s, gens[2])
         self.gps = Gps(s, gens[3])
+        self.battery = Battery(BatteryParams(), v.moment_coefficient_m,
+                               v.thrust_coefficient_N_s2_rad2)
+        self._battery_period = round(1e6 / self.battery.params.rate_hz)
+        self._battery_sample: BatteryState | None = None
         self.rotors = Rotors(v, self.geometry, self.physics_dt_s)
         self._mass_stack: list[MassProperties] = [vehicle_mass_properties(v)]
         self._payload_stack: list[float] = []
@@ -142,6 +147,7 @@ class Simulator:
         self._truth_period = self._default_period[MSG_ID_HIL_STATE_QUATERNION]
         t0 = self.t_us  # every stream has its first sample on the first tick
         self._next_mag = self._next_baro = self._next_gps = self._next_truth = t0
+        self._next_battery = t0
         self._mag = (0.0, 0.0, 0.0)
         self._baro = (0.0, 0.0, 0.0)
         self._row: tuple | None = None
@@ -153,6 +159,11 @@ class Simulator:
         """This tick's outgoing frames: HIL_SENSOR, and HIL_GPS / HIL_STATE_QUATERNION when
         due at their rates (else None)."""
         return self._frames
+
+    @property
+    def battery_sample(self) -> BatteryState | None:
+        """This tick's battery sample when one is due (``BatteryParams.rate_hz``), else None."""
+        return self._battery_sample
 
     @property
     def mission_time_us(self) -> int | None:
@@ -370,6 +381,12 @@ class Simulator:
                 fix.cog_deg, fix.eph_m, fix.epv_m, 3, fix.satellites,
             )
             self._next_gps = _next_due(self._next_gps, self._gps_period, t)
+        if t >= self._next_battery:
+            self._battery_sample = self.battery.step(self.rotors.speeds_rad_s,
+                                                     self._battery_period * 1e-6)
+            self._next_battery = _next_due(self._next_battery, self._battery_period, t)
+        else:
+            self._battery_sample = None
         truth = None
         if self._truth_period is not None and t >= self._next_truth:
             s = self.setup.sensors

@@ -50,6 +50,17 @@ MAV_CMD_SET_MESSAGE_INTERVAL = 511
 _SLICE_S = 0.05
 
 
+def battery_status(b) -> mavlink.MAVLink_battery_status_message:
+    """BATTERY_STATUS of a ``plant.battery.BatteryState``: pack voltage in cell 1 [mV] (the
+    other cells unknown), current [cA], charge used [mAh], remaining [%]."""
+    return mavlink.MAVLink_battery_status_message(
+        0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, 32767,
+        [min(65534, round(b.voltage_V * 1000.0))] + [65535] * 9,
+        min(32767, round(b.current_A * 100.0)), round(b.consumed_mAh), -1,
+        round(b.soc * 100.0),
+    )
+
+
 class PlantRunError(RuntimeError):
     """The run could not be completed (peer lost before the end, no peer at all)."""
 
@@ -157,6 +168,10 @@ class PlantLoop:
     # -- frames out, messages in -----------------------------------------------------------
     def _outgoing(self) -> tuple[SensorFrame, tuple[GpsFrame | GroundTruthFrame, ...]]:
         sensor, gps, truth = self.sim.frames()
+        battery = self.sim.battery_sample
+        if battery is not None:  # 10 Hz: a power module's BATTERY_STATUS
+            extras = tuple(x for x in (gps, truth) if x is not None)
+            return sensor, (*extras, battery_status(battery))
         if gps is None:
             return sensor, (() if truth is None else (truth,))
         return sensor, ((gps,) if truth is None else (gps, truth))

@@ -72,6 +72,9 @@ class FakeVehicle:
         self.reached: list[int] = []
         self.t_armed_us: int | None = None
         self.refuse: dict[str, str] = {}  # call name -> reason to refuse it
+        self.gps = None  # a hil_bridge.records.GpsFrame the tests set
+        self.battery = None  # a vehicle_api.BatteryReading the tests set
+        self.height_m = 1.5
 
     # --- simulation -------------------------------------------------------------------
     def step(self, dt_s: float) -> None:
@@ -128,7 +131,7 @@ class FakeVehicle:
             abs_pressure_hPa=1013.25 if s else None,
             temperature_degC=15.0 if s else None,
             pressure_alt_m=0.0 if s else None,
-            height_m=1.5 if s else None,
+            height_m=self.height_m if s else None,
             vz_up_m_s=0.0 if s else None,
             adaptive=self.adaptive,
             theta_hat=(0.1, 0.2, 0.3),
@@ -137,6 +140,9 @@ class FakeVehicle:
             landed=not self.armed,
             mission_current=self.mission_current,
             mission_count=len(self.events),
+            gps=self.gps,
+            battery=self.battery,
+            motor_u=(0.5, 0.5, 0.5, 0.5) if self.armed else (0.0, 0.0, 0.0, 0.0),
         )
 
     def arm(self) -> CommandResult:
@@ -182,6 +188,9 @@ class FakeVehicle:
         self.events = list(events)
         self.mission_current = 0
         return CommandResult(True)
+
+    def mission_events(self) -> list[ControllerEvent]:
+        return list(self.events)
 
     def clear_mission(self) -> CommandResult:
         refused = self._refused("clear_mission")

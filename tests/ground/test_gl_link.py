@@ -59,7 +59,7 @@ def test_the_ground_peer_is_counted_while_it_speaks(rig):
         ({"urls": ["udpout:127.0.0.1:99999"]}, "port 99999"),
         ({"urls": "udpout:127.0.0.1:14540"}, "non-empty list"),
         ({"heartbeat_hz": 0.5}, "heartbeat_hz"),
-        ({"stream_hz": {24: 5.0}}, "message id 24"),
+        ({"stream_hz": {253: 5.0}}, "message id 253"),
         ({"stream_hz": {30: 5000.0}}, "faster than the 1 kHz"),
         ({"offboard_timeout_s": 0.0}, "offboard_timeout_s"),
         ({"system_id": 0}, "system_id"),

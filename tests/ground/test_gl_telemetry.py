@@ -222,8 +222,8 @@ def test_set_message_interval_minus_one_stops_and_zero_restores(rig):
 
 def test_set_message_interval_refuses_unknown_streams_and_too_fast_rates(rig):
     # GIVEN a ground link
-    # WHEN asked for a message it does not stream (GPS_RAW_INT 24), or ATTITUDE every 100 µs
-    a = acks(rig.exchange(command_long(511, 24.0, 100000.0)), 511)
+    # WHEN asked for a message it does not stream (STATUSTEXT 253), or ATTITUDE every 100 µs
+    a = acks(rig.exchange(command_long(511, 253.0, 100000.0)), 511)
     b = acks(rig.exchange(command_long(511, 30.0, 100.0)), 511)
     # THEN both are DENIED and ATTITUDE keeps its rate
     assert a == b == [mav.MAV_RESULT_DENIED]
