@@ -368,6 +368,7 @@ class FlightCore:
             landed=not self._flying or (h is not None and h < 0.1),
             mission_current=self.sequencer.current,
             mission_count=len(self.sequencer.items),
+            mission_t_us=None if self.t_start_us is None else self.t_us - self.t_start_us,
             gps=self.last_gps,
             battery=self.battery,
             motor_u=self._log[self._i_u1:self._i_u1 + 4] if self._flying else (0.0,) * 4,

@@ -43,6 +43,7 @@ from pymavlink.dialects.v20 import common as mav
 from controller import ground_link_streams as gs
 from controller import ground_link_telemetry as tm
 from controller.ground_link_commands import CommandHandler
+from controller.ground_link_ftp import FtpServer
 from controller.ground_link_mission import MissionProtocol
 from controller.ground_link_offboard import Offboard, decode_setpoint
 from controller.ground_link_params import ParamProtocol
@@ -317,6 +318,7 @@ class GroundLink:
             self, dedupe_s=_check_positive("command_dedupe_s", command_dedupe_s)
         )
         self.params = ParamProtocol(self, params_per_service)
+        self.ftp = FtpServer(self)
         self.mission = MissionProtocol(
             self,
             item_timeout_s=_check_positive("mission_item_timeout_s", mission_item_timeout_s),
@@ -370,6 +372,7 @@ class GroundLink:
             "MISSION_SET_CURRENT": self._wrap(self.mission.on_set_current),
             "MISSION_ACK": self._wrap(self.mission.on_ack),
             "SET_ATTITUDE_TARGET": self._on_set_attitude_target,
+            "FILE_TRANSFER_PROTOCOL": self.ftp.on_message,
             "PING": self._on_ping,
             "TIMESYNC": self._on_timesync,
         }

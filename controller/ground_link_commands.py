@@ -4,9 +4,9 @@ Handled: ARM_DISARM (400), DO_SET_MODE (176, decoded from param2 = PX4 main mode
 param3 = sub mode only: MAVSDK's param1 depends on what it believes about the armed state),
 MISSION_START (300), DO_SET_MISSION_CURRENT (224), MAV_CMD_USER_3 (31012, adaptation on/off
 with param1 = 1/0, as the mission event), SET_MESSAGE_INTERVAL (511), GET_MESSAGE_INTERVAL
-(510), REQUEST_MESSAGE (512), REQUEST_AUTOPILOT_CAPABILITIES (520). Anything else is
-UNSUPPORTED. Unused parameters arrive as NaN (MAVSDK); a parameter that is used and NaN or
-out of range gives DENIED and a STATUSTEXT naming it.
+(510), REQUEST_MESSAGE (512), REQUEST_AUTOPILOT_CAPABILITIES (520), GET_HOME_POSITION
+(410). Anything else is UNSUPPORTED. Unused parameters arrive as NaN (MAVSDK); a parameter
+that is used and NaN or out of range gives DENIED and a STATUSTEXT naming it.
 
 Retransmissions: MAVSDK re-sends an unanswered command up to 3 more times, identical
 (``confirmation`` unchanged; QGC increments it, and COMMAND_INT has none). A command from
@@ -46,8 +46,10 @@ CMD_GET_MESSAGE_INTERVAL = mav.MAV_CMD_GET_MESSAGE_INTERVAL  # 510
 CMD_SET_MESSAGE_INTERVAL = mav.MAV_CMD_SET_MESSAGE_INTERVAL  # 511
 CMD_REQUEST_MESSAGE = mav.MAV_CMD_REQUEST_MESSAGE  # 512
 CMD_REQUEST_CAPABILITIES = mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES  # 520
+CMD_GET_HOME_POSITION = mav.MAV_CMD_GET_HOME_POSITION  # 410 (MAVProxy asks every 2 s)
 CMD_ADAPTATION = MAV_CMD_USER_3  # 31012
-QUERIES = frozenset({CMD_GET_MESSAGE_INTERVAL, CMD_REQUEST_MESSAGE, CMD_REQUEST_CAPABILITIES})
+QUERIES = frozenset({CMD_GET_MESSAGE_INTERVAL, CMD_REQUEST_MESSAGE, CMD_REQUEST_CAPABILITIES,
+                     CMD_GET_HOME_POSITION})
 PX4_MAIN_MODES = range(1, 9)  # MANUAL .. RATTITUDE (vehicle_api PX4_MAIN_*)
 MIN_INTERVAL_US = 1000  # service() runs at 1 kHz: no stream can go faster
 
@@ -250,7 +252,12 @@ class CommandHandler:
         gl = self._gl
         return ACCEPTED, "", lambda: gl.send_stream(tm.AUTOPILOT_VERSION, cmd.link)
 
+    def _get_home_position(self, cmd: Command, now_s: float):
+        gl = self._gl
+        return ACCEPTED, "", lambda: gl.send_stream(tm.HOME_POSITION, cmd.link)
+
     _HANDLERS: ClassVar[dict] = {
+        CMD_GET_HOME_POSITION: _get_home_position,
         CMD_ARM_DISARM: _arm_disarm,
         CMD_ADAPTATION: _adaptation,
         CMD_DO_SET_MODE: _set_mode,

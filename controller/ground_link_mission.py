@@ -10,7 +10,8 @@ INVALID_PARAM5_X for a time that is negative or earlier than the item before) pl
 STATUSTEXT saying why, and the vehicle's mission is left as it was.
 
 Download (MISSION_REQUEST_LIST / MISSION_REQUEST_INT), MISSION_CLEAR_ALL and
-MISSION_SET_CURRENT are answered at once. Only the MISSION type is held: fence and rally
+MISSION_SET_CURRENT are answered at once; the download gives the mission the vehicle holds,
+whether it came from the mission file or an upload. Only the MISSION type is held: fence and rally
 lists are empty (their download gives a count of 0; uploads are UNSUPPORTED).
 """
 
@@ -153,9 +154,6 @@ class MissionProtocol:
         self._retries = retries
         self._max_items = max_items
         self._upload: _Upload | None = None
-        # Events as last loaded through this link; None: the vehicle's mission came from
-        # elsewhere (its contents are unknown here, so it cannot be downloaded).
-        self._events: list[ControllerEvent] | None = []
 
     # --- timing ---------------------------------------------------------------------
     @property
@@ -208,10 +206,7 @@ class MissionProtocol:
             return
         self._upload = None
         if msg.count == 0:
-            result = self._gl.vehicle.clear_mission()
-            if result.accepted:
-                self._events = []
-            self._finish(link, peer, result)
+            self._finish(link, peer, self._gl.vehicle.clear_mission())
             return
         if msg.count > self._max_items:
             self._gl.c.mission_rejected += 1
@@ -259,11 +254,27 @@ class MissionProtocol:
         self._upload = None
         vehicle = self._gl.vehicle
         result = vehicle.load_mission(list(up.events))
-        if result.accepted:
-            self._events = list(up.events)
-            if up.current_flag not in (None, 0):  # uploaded with another item current
-                vehicle.set_mission_current(up.current_flag)
+        if result.accepted and up.current_flag not in (None, 0):
+            vehicle.set_mission_current(up.current_flag)  # uploaded with another item current
         self._finish(link, peer, result)
+        if result.accepted:
+            self._warn_past(up.events)
+
+    def _warn_past(self, events: list[ControllerEvent]) -> None:
+        """An upload during a flight whose items' times have passed: accepted, and a warning
+        that they run at once (in MISSION mode) rather than at their times."""
+        tel = self._gl.telemetry()
+        t = tel.mission_t_us
+        if t is None:
+            return  # not flying: mission time starts at the next arming
+        past = [i for i, ev in enumerate(events) if ev.t_us <= t and i >= tel.mission_current]
+        if past:
+            items = f"item {past[0]}" if len(past) == 1 else f"items {past[0]}..{past[-1]}"
+            self._gl.warn(
+                f"mission {items} at {events[past[0]].t_us * 1e-6:g} s"
+                + (f"..{events[past[-1]].t_us * 1e-6:g} s" if len(past) > 1 else "")
+                + f" already past (mission time {t * 1e-6:.2f} s): they run at once"
+            )
 
     def _finish(self, link: int, peer: tuple[int, int], result) -> None:
         if result.accepted:
@@ -291,10 +302,6 @@ class MissionProtocol:
             self._gl.send_to(link, mav.MAVLink_mission_count_message(peer[0], peer[1], 0, mtype))
             return
         events = self._known_events()
-        if events is None:
-            self._ack(link, peer, mav.MAV_MISSION_ERROR)
-            self._gl.warn("mission download: the vehicle's mission was not loaded over MAVLink")
-            return
         self._gl.send_to(
             link, mav.MAVLink_mission_count_message(peer[0], peer[1], len(events), mtype)
         )
@@ -302,7 +309,7 @@ class MissionProtocol:
     def on_request_item(self, link: int, msg, as_int: bool) -> None:
         peer = (msg.get_srcSystem(), msg.get_srcComponent())
         events = self._known_events()
-        if msg.mission_type != TYPE_MISSION or events is None or not 0 <= msg.seq < len(events):
+        if msg.mission_type != TYPE_MISSION or not 0 <= msg.seq < len(events):
             self._ack(link, peer, mav.MAV_MISSION_INVALID_SEQUENCE, msg.mission_type)
             return
         f = encode_event(events[msg.seq])
@@ -316,11 +323,9 @@ class MissionProtocol:
                 f.param1, f.param2, f.param3, f.param4, x, y, f.z, TYPE_MISSION),
         )
 
-    def _known_events(self) -> list[ControllerEvent] | None:
-        events = self._events
-        if events is not None and len(events) != self._gl.telemetry().mission_count:
-            self._events = events = None  # changed behind our back
-        return events
+    def _known_events(self) -> list[ControllerEvent]:
+        """The mission the vehicle holds, from the mission file or an upload alike."""
+        return list(self._gl.vehicle.mission_events())
 
     def on_clear_all(self, link: int, msg) -> None:
         peer = (msg.get_srcSystem(), msg.get_srcComponent())
@@ -332,10 +337,7 @@ class MissionProtocol:
         if up is not None:
             self._upload = None
             self._gl.warn("mission upload aborted by MISSION_CLEAR_ALL")
-        result = self._gl.vehicle.clear_mission()
-        if result.accepted:
-            self._events = []
-        self._finish(link, peer, result)
+        self._finish(link, peer, self._gl.vehicle.clear_mission())
 
     def set_current(self, seq: int) -> str:
         """Skip to item ``seq``; returns "" when done, else why not (for ACK / STATUSTEXT)."""

@@ -302,9 +302,11 @@ CAPABILITIES = (
     | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
     | mav.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
     | mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mav.MAV_PROTOCOL_CAPABILITY_FTP
 )
-"""What this vehicle does (and nothing it does not: no FENCE, RALLY, TERRAIN, FTP until
-served, no SET_POSITION_TARGET)."""
+"""What this vehicle does (FTP: the parameter file, ``ground_link_ftp``), and nothing it does
+not: no FENCE, RALLY, TERRAIN, SET_POSITION_TARGET, MISSION_FENCE/RALLY, FLIGHT_TERMINATION,
+COMPASS_CALIBRATION, PARAM_ENCODE_C_CAST (parameters are byte-wise)."""
 
 
 def software_version() -> int:

@@ -141,6 +141,7 @@ class VehicleTelemetry:
     gps: GpsFrame | None = None  # the last HIL_GPS fix
     battery: BatteryReading | None = None  # the last battery measurement
     motor_u: tuple[float, float, float, float] | None = None  # ESC commands sent, [0, 1]
+    mission_t_us: int | None = None  # mission time (since the flight started); None: not flying
 
 
 class VehicleControl(Protocol):

@@ -140,6 +140,8 @@ class FakeVehicle:
             landed=not self.armed,
             mission_current=self.mission_current,
             mission_count=len(self.events),
+            mission_t_us=self.t_us - self.t_armed_us
+            if self.armed and self.t_armed_us is not None else None,
             gps=self.gps,
             battery=self.battery,
             motor_u=(0.5, 0.5, 0.5, 0.5) if self.armed else (0.0, 0.0, 0.0, 0.0),
