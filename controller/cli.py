@@ -58,6 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "rate), in the plant log's columns: for plants that are not ours")
     p.add_argument("--tlog", default=None, metavar="flight.tlog",
                    help="write every frame of the HIL link (MAVLink tlog)")
+    p.add_argument("--api-tlog", default=None, metavar="ground.tlog",
+                   help="write every frame of the ground links (MAVLink tlog, stamped with "
+                        "the simulation time like --tlog)")
     p.add_argument("--duration-s", type=float, default=None,
                    help="stop after this much mission time (from the first armed tick)")
     p.add_argument("--rate-hz", type=int, default=None,
@@ -121,7 +124,8 @@ def main(args: argparse.Namespace) -> int:
                           log_path=args.log,
                           signing_key=args.signing_key, link_timeout_s=args.link_timeout_s,
                           spin_s=args.spin_us * 1e-6, truth_log_path=args.truth_log,
-                          tlog_path=args.tlog, duration_s=args.duration_s)
+                          tlog_path=args.tlog, duration_s=args.duration_s,
+                          api_tlog_path=args.api_tlog)
     except (ValueError, OSError) as exc:
         print(f"quadhil vehicle: {exc}", file=sys.stderr)
         return 2

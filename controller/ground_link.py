@@ -135,6 +135,13 @@ def _send(link: MavLink, msg) -> None:
     link.send_frame(link.encoder.frame(msgid, CRC_EXTRA[msgid], payload))
 
 
+def _tlog_path(path: str | None, i: int) -> str | None:
+    if path is None or i == 0:
+        return path
+    stem, dot, ext = str(path).rpartition(".")
+    return f"{stem}-{i}.{ext}" if dot else f"{path}-{i}"
+
+
 MAX_READS_PER_SERVICE = 64  # datagrams read per link and call: a flood cannot stall the loop
 
 
@@ -250,6 +257,8 @@ class GroundLink:
     max_mission_items : largest mission accepted (larger: MISSION_ACK NO_SPACE).
     params_per_service : PARAM_VALUEs sent per ``service()`` call while a list is streamed.
     home : the start point for HOME_POSITION (default: PX4 SITL's home, the plant's origin).
+    tlog_path : log every frame of the ground links to this tlog (stamped with the
+        simulation time given by ``log_time_us``); the second link to ``NAME-1.tlog`` ...
     signing_key : MAVLink 2 secret key (32 bytes, 64 hex digits or a key file, as
         ``hil_bridge.load_key``): sign everything sent, drop (and count) unsigned or badly
         signed frames (MAVSDK cannot sign; QGC and MAVProxy can).
@@ -273,6 +282,7 @@ class GroundLink:
         params_per_service: int = 8,
         home: tm.Home = tm.DEFAULT_HOME,
         signing_key: bytes | None = None,
+        tlog_path: str | None = None,
     ) -> None:
         if isinstance(urls, str) or not urls:
             raise ValueError(f"GroundLink urls: {urls!r} must be a non-empty list of URLs")
@@ -326,10 +336,10 @@ class GroundLink:
             max_items=max_mission_items,
         )
         try:
-            for url in urls:
+            for i, url in enumerate(urls):
                 self._links.append(MavLink(
                     open_transport(url), system_id=system_id, component_id=component_id,
-                    signing=signing_key,
+                    signing=signing_key, tlog_path=_tlog_path(tlog_path, i),
                 ))
         except Exception:
             self.close()
@@ -643,6 +653,11 @@ class GroundLink:
             1 for t in self._peers.values() if self._now_s - t <= PEER_TIMEOUT_S
         )
         return GroundLinkCounters(**values)
+
+    def log_time_us(self, t_us: int) -> None:
+        """The simulation time [µs] for the ground tlogs' stamps (the vehicle's tick)."""
+        for link in self._links:
+            link.log_time_us(t_us)
 
     @property
     def urls(self) -> list[str]:

@@ -21,6 +21,8 @@ One loop, one thread (like PX4's mc_att_control module around its AttitudeContro
   of the plant (``truth_log_path``, ``OBSERVED_PLANT_COLUMNS``: the columns of the plant's own
   log that HIL_STATE_QUATERNION carries, asked for at the tick rate; the others NaN), write the
   link's tlog, and end after ``duration_s`` of mission time.
+* The tlogs (HIL link ``tlog_path``, ground links ``api_tlog_path``) are stamped with the
+  simulation time of the tick (the log's start plus ``time_usec``).
 """
 
 from __future__ import annotations
@@ -96,6 +98,7 @@ class Vehicle:
         truth_log_path: str | os.PathLike | None = None,
         tlog_path: str | os.PathLike | None = None,
         duration_s: float | None = None,
+        api_tlog_path: str | os.PathLike | None = None,
     ) -> None:
         if not link_timeout_s > 0.0:
             raise ValueError(f"link_timeout_s = {link_timeout_s!r} must be > 0")
@@ -114,6 +117,7 @@ class Vehicle:
         self.log: TickLog | None = None
         self.truth_log: TickLog | None = None
         self._origin: tuple[float, float] | None = None
+        self._api_tlog = api_tlog_path is not None
         try:
             self.link = MavLink(open_transport(hil_url), system_id=1, component_id=1,
                                 signing=signing_key, tlog_path=tlog_path)
@@ -124,7 +128,10 @@ class Vehicle:
             if api_urls:
                 from controller.ground_link import GroundLink
 
-                self.ground = GroundLink(list(api_urls), vehicle=self.core)
+                self.ground = GroundLink(
+                    list(api_urls), vehicle=self.core,
+                    tlog_path=None if api_tlog_path is None else str(api_tlog_path),
+                )
             if log_path is not None:
                 self.log = TickLog(log_path, VEHICLE_LOG_COLUMNS)
             if truth_log_path is not None:
@@ -164,6 +171,7 @@ class Vehicle:
                  f"{self.setup.geometry}, {self.setup.rate_hz} Hz)"
                  + (", armed" if core.armed else ", disarmed until armed"))
         wait = POLL_S if ground is not None else IDLE_POLL_S
+        logged = self.link.tlog is not None or self._api_tlog
         while not self._stop:
             sensor = end.poll(wait)
             now = time.monotonic()
@@ -172,6 +180,10 @@ class Vehicle:
             if sensor is not None:
                 core.set_gps(end.latest_gps)
                 act = core.step(sensor, end.latest_truth)
+                if logged:  # the tlogs' simulation clock
+                    self.link.log_time_us(sensor.t_us)
+                    if ground is not None:
+                        ground.log_time_us(sensor.t_us)
                 end.answer(act)
                 if log is not None:
                     log.append(core.log_row())

@@ -49,6 +49,8 @@ class MavLink:
     tlog_path : write every frame of the link, both directions, to this ``.tlog``.
     peer_system_id : accept only this system id; None locks onto the first one heard.
     tlog_flush_frames, tlog_flush_interval_s : how often the tlog reaches the file.
+    tlog_clock : the tlog's time stamps: "sim" (default), the log's start plus the simulation
+        time set by ``log_time_us`` (the lockstep ends do it on each tick); "wall".
     """
 
     def __init__(
@@ -62,6 +64,7 @@ class MavLink:
         peer_system_id: int | None = None,
         tlog_flush_frames: int = 64,
         tlog_flush_interval_s: float = 0.1,
+        tlog_clock: str = "sim",
     ):
         self.transport = transport
         self.counters = LinkCounters(transport)
@@ -82,7 +85,8 @@ class MavLink:
         self._unsigned_fast = self._verifier is None
         self._tlog = (
             TlogWriter(
-                tlog_path, flush_frames=tlog_flush_frames, flush_interval_s=tlog_flush_interval_s
+                tlog_path, flush_frames=tlog_flush_frames, flush_interval_s=tlog_flush_interval_s,
+                clock=tlog_clock,
             )
             if tlog_path
             else None
@@ -124,6 +128,15 @@ class MavLink:
         """Send several items in one transport write (one datagram over UDP)."""
         enc = self._encode
         return self.send_frames([enc(i) for i in items])
+
+    @property
+    def tlog(self) -> TlogWriter | None:
+        return self._tlog
+
+    def log_time_us(self, t_us: int) -> None:
+        """The simulation time [µs] of the frames that follow (the tlog's "sim" clock)."""
+        if self._tlog is not None:
+            self._tlog.sim_time_us = t_us
 
     def send_frames(self, frames: list[bytes]) -> bool:
         """Send already framed frames in one transport write."""

@@ -124,6 +124,9 @@ class SimulatorEnd:
             self.t_us = t
             self._answered = False
             self._c.ticks_sent += 1
+            tlog = self.link.tlog
+            if tlog is not None:
+                tlog.sim_time_us = t
         link = self.link
         enc = link.encoder
         if extras:

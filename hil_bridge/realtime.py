@@ -247,8 +247,11 @@ class RealtimeSimulatorEnd:
             self._pending.popitem(last=False)
             self._c.missing_replies += 1
         now = self._clock()
-        ok = self.link.send_frames(frames)
         t = sensor.t_us
+        tlog = self.link.tlog
+        if tlog is not None:
+            tlog.sim_time_us = t
+        ok = self.link.send_frames(frames)
         if ok:
             self._pending[t] = now
         self._c.ticks_sent += 1

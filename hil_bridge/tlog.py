@@ -1,7 +1,8 @@
 """Telemetry log (``.tlog``) of every frame of a link, both directions, that survives SIGKILL.
 
 Format (QGroundControl / MAVProxy / pymavlink ``mavlogfile``): for each frame an 8-byte
-big-endian timestamp in µs since the Unix epoch, then the raw MAVLink frame. pymavlink's
+big-endian timestamp in µs since the Unix epoch (wall clock, or the log's start plus the
+simulation time: ``clock``), then the raw MAVLink frame. pymavlink's
 ``mavutil.mavlink_connection(path)`` and ``mavlogdump.py`` read it.
 
 Writes are buffered in memory and go to the file, with one ``write`` of whole records, every
@@ -24,17 +25,30 @@ _time_ns = time.time_ns
 _monotonic_ns = time.monotonic_ns
 
 
+CLOCKS = ("wall", "sim")
+
+
 class TlogWriter:
-    """Append frames with their wall-clock receive/send time.
+    """Append frames with their receive/send time.
 
     path : file to create (parent folders are made); an existing file is replaced.
     flush_frames : frames buffered before a write (64 = 64 ms at 1 kHz).
     flush_interval_s : longest time a frame stays in the buffer (checked on each frame).
+    clock : "wall": the wall clock when the frame passes; "sim": the log's start time plus
+        the simulation time ``sim_time_us`` the owner keeps up to date (the tick's
+        ``time_usec``), so pymavlink's tools (mavsummarize, MAVExplorer) show a lockstep
+        flight's real duration however fast it ran.
     """
 
     def __init__(
-        self, path: str | os.PathLike, *, flush_frames: int = 64, flush_interval_s: float = 0.1
+        self, path: str | os.PathLike, *, flush_frames: int = 64, flush_interval_s: float = 0.1,
+        clock: str = "wall",
     ):
+        if clock not in CLOCKS:
+            raise ValueError(f"tlog clock {clock!r}: one of {', '.join(CLOCKS)}")
+        self._sim = clock == "sim"
+        self.t0_unix_us = _time_ns() // 1000
+        self.sim_time_us = 0
         if flush_frames < 1:
             raise ValueError(f"flush_frames must be >= 1, got {flush_frames}")
         if not flush_interval_s > 0:
@@ -50,7 +64,9 @@ class TlogWriter:
     def write(self, frame: bytes, t_unix_us: int | None = None) -> None:
         """Log one frame (time of send or receipt, µs since the Unix epoch; now by default)."""
         parts = self._parts
-        parts.append(_TS.pack(_time_ns() // 1000 if t_unix_us is None else t_unix_us))
+        if t_unix_us is None:
+            t_unix_us = self.t0_unix_us + self.sim_time_us if self._sim else _time_ns() // 1000
+        parts.append(_TS.pack(t_unix_us))
         parts.append(frame)
         if len(parts) >= 2 * self._flush_frames or (
             _monotonic_ns() - self._last_flush_ns >= self._interval_ns

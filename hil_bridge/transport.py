@@ -40,7 +40,9 @@ ACCEPTED_FORMS = """accepted link forms:
   tcp:HOST:PORT      TCP client, dials until the server accepts (the vehicle)
   DEVICE,BAUD        serial port, e.g. /dev/ttyACM0,921600 or COM3,921600
   serial:DEVICE,BAUD the same; DEVICE alone means BAUD 921600
-  in-memory pair     hil_bridge.memory_pair() (one process; no URL)"""
+  in-memory pair     hil_bridge.memory_pair() (one process; no URL)
+MAVSDK's spellings are accepted too and mean the same: udpin://HOST:PORT,
+  udpout://HOST:PORT, tcpin://HOST:PORT, tcpout://HOST:PORT (= tcp:), serial:///DEV:BAUD"""
 
 
 class TransportError(OSError):
@@ -155,6 +157,13 @@ def parse_url(url: str) -> LinkUrl:
     text = url.strip()
     scheme, sep, rest = text.partition(":")
     scheme_l = scheme.lower()
+    if sep and rest.startswith("//"):  # MAVSDK's spelling: scheme://...
+        rest = rest[2:]
+        if scheme_l == "tcpout":
+            scheme_l = "tcp"
+        elif scheme_l == "serial":
+            device, colon, baud_text = rest.rpartition(":")
+            rest = f"{device},{baud_text}" if colon and baud_text.isdigit() else rest
     if sep and scheme_l in ("udpin", "udp", "udpout", "tcpin", "tcp"):
         server = scheme_l in ("udpin", "udp", "tcpin")
         host, port = _host_port(url, rest, server)
@@ -173,6 +182,17 @@ def parse_url(url: str) -> LinkUrl:
     else:
         baud = DEFAULT_BAUD
     return LinkUrl(scheme="serial", device=device, baud=baud)
+
+
+def mavsdk_url(url: str) -> str:
+    """The MAVSDK spelling of any accepted connection string (``udpin:127.0.0.1:14540`` ->
+    ``udpin://127.0.0.1:14540``, ``tcp:H:P`` -> ``tcpout://H:P``, ``/dev/ttyACM0,57600`` ->
+    ``serial:///dev/ttyACM0:57600``): one spelling rule for every URL option."""
+    spec = parse_url(url)
+    if spec.scheme == "serial":
+        return f"serial://{spec.device}:{spec.baud}"
+    scheme = "tcpout" if spec.scheme == "tcp" else spec.scheme
+    return f"{scheme}://{spec.host}:{spec.port}"
 
 
 def open_transport(url: str, **options: Any) -> TransportBase:

@@ -25,7 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="output folder; each flight goes to DIR/<mission name>",
     )
     parser.add_argument(
-        "--link", choices=LINKS, default="udp", help="HIL link (default udp, as DESIGN §8 says)"
+        "--link", choices=LINKS, default="udp",
+        help="HIL link (default udp, the link `make demo` flies: README.md)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
 

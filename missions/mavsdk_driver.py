@@ -43,7 +43,8 @@ class DriverError(RuntimeError):
 class VehicleDriver:
     """One MAVSDK connection to one vehicle.
 
-    url : MAVSDK connection URL, e.g. ``udpin://127.0.0.1:14540``.
+    url : connection URL in pymavlink's or MAVSDK's spelling, ``udpin:127.0.0.1:14540`` or
+        ``udpin://127.0.0.1:14540`` (``hil_bridge.transport.mavsdk_url``).
     """
 
     def __init__(
@@ -55,6 +56,12 @@ class VehicleDriver:
     ) -> None:
         from mavsdk import ComponentType, Configuration, ConnectionResult, Mavsdk
 
+        from hil_bridge.transport import mavsdk_url
+
+        try:  # pymavlink's spelling (udpin:HOST:PORT) or MAVSDK's (udpin://HOST:PORT)
+            url = mavsdk_url(url)
+        except ValueError as exc:
+            raise DriverError(f"vehicle URL: {exc}") from None
         self.url = url
         self._log = _route_mavsdk_log(log_path) if log_path is not None else None
         self._mavsdk = Mavsdk(

@@ -45,7 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--vehicle",
         metavar="URL",
         default=None,
-        help="use a running vehicle: its MAVSDK URL, e.g. udpin://127.0.0.1:14540",
+        help="use a running vehicle: the URL to reach it, e.g. udpin:127.0.0.1:14540 (pymavlink's "
+        "spelling, as every URL option; MAVSDK's udpin://127.0.0.1:14540 is accepted too)",
     )
     p.add_argument(
         "--hil",

@@ -9,8 +9,9 @@ bit for bit. Over the in-memory link plant and flight core run in this process, 
 same MAVLink bytes.
 
 Afterwards: ``telemetry.csv`` (the two tick logs joined), ``metrics.json``, ``plots/*.png``,
-``mission.toml`` (as run); ``flight.tlog`` is written by the plant as it goes; the processes'
-own output goes to ``plant.log`` and ``vehicle.log``.
+``mission.toml`` (as run); ``flight.tlog`` (the HIL link) is written by the plant as it goes,
+``ground.tlog`` (the vehicle's ground links, process runs) by the vehicle, both stamped with
+the simulation time; the processes' own output goes to ``plant.log`` and ``vehicle.log``.
 """
 
 from __future__ import annotations
@@ -420,6 +421,8 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                     f"udpout:127.0.0.1:{api_port}",
                     "--log",
                     str(out / "vehicle.csv"),
+                    "--api-tlog",
+                    str(out / "ground.tlog"),
                 ]
                 if options.gcs_url:
                     argv += ["--api", options.gcs_url]

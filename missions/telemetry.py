@@ -4,9 +4,10 @@ The plant writes ``plant.csv`` (``plant.simulator.PLANT_LOG_COLUMNS``), the vehi
 ``vehicle.csv`` (``controller.flight_core.VEHICLE_LOG_COLUMNS``); both rows of a tick carry
 the same ``t_us``. The join keeps the ticks both ends completed from flight start on
 (``mission_t_us >= 0``), puts mission time in ``t_s``, adds the ZYX Euler angles of the
-true attitude, of the command q_c and of the reference q_r (the vehicle logs quaternions
-only) and the true height, and writes every value with ``repr`` so that two identical runs
-give byte-identical files.
+true attitude, of the estimate, of the command q_c and of the reference q_r (the vehicle
+logs quaternions only) and the true height, and writes every value with ``repr`` so that two
+identical runs give byte-identical files. Every column's meaning and unit:
+``missions.telemetry_columns`` (and ``docs/columns.md``, written from it).
 """
 
 from __future__ import annotations
@@ -45,7 +46,8 @@ TELEMETRY_COLUMNS: tuple[str, ...] = (
     "true_qw", "true_qx", "true_qy", "true_qz",
     "true_roll_deg", "true_pitch_deg", "true_yaw_deg",
     "true_p_rad_s", "true_q_rad_s", "true_r_rad_s",
-    "est_qw", "est_qx", "est_qy", "est_qz", "est_p_rad_s", "est_q_rad_s", "est_r_rad_s",
+    "est_qw", "est_qx", "est_qy", "est_qz", "est_roll_deg", "est_pitch_deg", "est_yaw_deg",
+    "est_p_rad_s", "est_q_rad_s", "est_r_rad_s",
     "cmd_qw", "cmd_qx", "cmd_qy", "cmd_qz", "cmd_roll_deg", "cmd_pitch_deg", "cmd_yaw_deg",
     "cmd_p_rad_s", "cmd_q_rad_s", "cmd_r_rad_s",
     "ref_qw", "ref_qx", "ref_qy", "ref_qz", "ref_roll_deg", "ref_pitch_deg", "ref_yaw_deg",
@@ -135,7 +137,7 @@ def join_logs(plant_csv: str | Path, vehicle_csv: str | Path) -> np.ndarray:
     q_true = np.stack([cols[f"true_q{c}"] for c in "wxyz"], -1)
     euler = euler_zyx_deg(q_true)
     cols["true_roll_deg"], cols["true_pitch_deg"], cols["true_yaw_deg"] = euler.T
-    for src in ("cmd", "ref"):
+    for src in ("est", "cmd", "ref"):
         q = np.stack([cols[f"{src}_q{c}"] for c in "wxyz"], -1)
         angles = euler_zyx_deg_libm(q)
         cols[f"{src}_roll_deg"], cols[f"{src}_pitch_deg"], cols[f"{src}_yaw_deg"] = angles.T

@@ -50,6 +50,12 @@ MAV_CMD_SET_MESSAGE_INTERVAL = 511
 _SLICE_S = 0.05
 
 
+HEARTBEAT_PERIOD_US = 1_000_000
+PLANT_HEARTBEAT = mavlink.MAVLink_heartbeat_message(
+    mavlink.MAV_TYPE_GENERIC, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
+)
+
+
 def battery_status(b) -> mavlink.MAVLink_battery_status_message:
     """BATTERY_STATUS of a ``plant.battery.BatteryState``: pack voltage in cell 1 [mV] (the
     other cells unknown), current [cA], charge used [mAh], remaining [%]."""
@@ -161,6 +167,7 @@ class PlantLoop:
         self.ground_hit: tuple[float, float] | None = None
         self._airborne = False
         self._queue = self.end.other_messages  # where non-HIL messages arrive
+        self._next_heartbeat_us = 0
         self._gui = sim.world.gui
         self._t0_wall = time.perf_counter()
         self._next_progress = self._t0_wall + 2.0
@@ -169,9 +176,20 @@ class PlantLoop:
     def _outgoing(self) -> tuple[SensorFrame, tuple[GpsFrame | GroundTruthFrame, ...]]:
         sensor, gps, truth = self.sim.frames()
         battery = self.sim.battery_sample
-        if battery is not None:  # 10 Hz: a power module's BATTERY_STATUS
-            extras = tuple(x for x in (gps, truth) if x is not None)
-            return sensor, (*extras, battery_status(battery))
+        sim = self.sim
+        mt, end = sim.mission_time_us, sim.setup.duration_us
+        if mt is not None and end is not None and mt + sim.dt_us >= end:
+            self._next_heartbeat_us = 0  # the flight's last tick: its end is in the tlog too
+        if battery is not None or sensor.t_us >= self._next_heartbeat_us:
+            # 10 Hz: a power module's BATTERY_STATUS; 1 Hz of simulation time: a HEARTBEAT,
+            # so that the HIL tlog's tools (mavsummarize) see the flight from end to end
+            extras = [x for x in (gps, truth) if x is not None]
+            if battery is not None:
+                extras.append(battery_status(battery))
+            if sensor.t_us >= self._next_heartbeat_us:
+                self._next_heartbeat_us = sensor.t_us + HEARTBEAT_PERIOD_US
+                extras.append(PLANT_HEARTBEAT)
+            return sensor, tuple(extras)
         if gps is None:
             return sensor, (() if truth is None else (truth,))
         return sensor, ((gps,) if truth is None else (gps, truth))

@@ -101,3 +101,22 @@ def test_with_a_signing_key_unsigned_frames_are_dropped_and_signed_ones_served(r
     assert acks(unsigned, 400) == [] and rig.gl.counters.signature_rejects == 1
     assert acks(signed, 400) == [0] and rig.vehicle.count("arm") == 1
     assert raw and raw[0][2] & 0x01  # incompat_flags: MAVLINK_IFLAG_SIGNED
+
+
+@pytest.mark.parametrize("url, want", [
+    ("udpin:127.0.0.1:14540", "udpin://127.0.0.1:14540"),
+    ("udpin://127.0.0.1:14540", "udpin://127.0.0.1:14540"),
+    ("udpout:127.0.0.1:14550", "udpout://127.0.0.1:14550"),
+    ("udp:127.0.0.1:14540", "udpin://127.0.0.1:14540"),
+    ("tcp:127.0.0.1:5760", "tcpout://127.0.0.1:5760"),
+    ("tcpout://127.0.0.1:5760", "tcpout://127.0.0.1:5760"),
+    ("/dev/ttyACM0,57600", "serial:///dev/ttyACM0:57600"),
+    ("serial:///dev/ttyACM0:57600", "serial:///dev/ttyACM0:57600"),
+])
+def test_one_spelling_rule_pymavlinks_everywhere_mavsdks_accepted(url, want):
+    # GIVEN a URL in pymavlink's or MAVSDK's spelling
+    # THEN it parses, and MAVSDK is handed its own spelling of the same link
+    from hil_bridge.transport import mavsdk_url, parse_url
+
+    assert mavsdk_url(url) == want
+    assert parse_url(url) == parse_url(want)
