@@ -44,6 +44,7 @@ PARAM_FILE = "@PARAM/param.pck"
 MAGIC = 0x671B
 MAGIC_DEFAULTS = 0x671C
 MAX_DATA = 239
+MAX_SESSIONS = 4
 HEADER = struct.Struct("<HBBBBBBI")
 _TYPE_INT32, _TYPE_FLOAT = 3, 4
 _FILE_OPS = frozenset({6, 7, 8, 9, 10, 11, 12, 13, 14})  # create/write/remove/... : NAK
@@ -77,11 +78,13 @@ def pack_params(table, *, with_defaults: bool) -> bytes:
 
 
 class FtpServer:
-    """The vehicle's FTP server on its GroundLink ``gl`` (one session, id 0)."""
+    """The vehicle's FTP server on its GroundLink ``gl``: up to MAX_SESSIONS open files, each
+    under the session id the client's OpenFileRO carried (PX4's clients send 0; MAVProxy
+    picks its own and may run two downloads at once)."""
 
     def __init__(self, gl) -> None:
         self._gl = gl
-        self._file: bytes | None = None  # the open file's contents (a snapshot)
+        self._files: dict[int, bytes] = {}  # session id -> the open file (a snapshot)
         self.requests = 0
         self.naks = 0
 
@@ -95,19 +98,23 @@ class FtpServer:
         body = data[HEADER.size : HEADER.size + size]
         peer = (msg.get_srcSystem(), msg.get_srcComponent())
         r = _Reply(self._gl, link, peer, seq, session, opcode)
-        if opcode in (OP_TERMINATE_SESSION, OP_RESET_SESSIONS):
-            self._file = None
+        if opcode == OP_TERMINATE_SESSION:
+            self._files.pop(session, None)
+            r.ack()
+        elif opcode == OP_RESET_SESSIONS:
+            self._files.clear()
             r.ack()
         elif opcode == OP_OPEN_FILE_RO:
             self._open(r, body)
         elif opcode in (OP_READ_FILE, OP_BURST_READ_FILE):
-            if self._file is None or session != 0:
+            f = self._files.get(session)
+            if f is None:
                 self.naks += 1
                 r.nak(ERR_INVALID_SESSION)
             elif opcode == OP_READ_FILE:
-                self._read(r, offset, size)
+                self._read(r, f, offset, size)
             else:
-                self._burst(r, offset, size)
+                self._burst(r, f, offset, size)
         elif opcode == OP_LIST_DIRECTORY:
             self.naks += 1
             r.nak(ERR_FILE_NOT_FOUND)
@@ -123,20 +130,22 @@ class FtpServer:
             r.nak(ERR_FILE_NOT_FOUND)
             return
         with_defaults = "withdefaults=1" in query.split("&")
-        self._file = pack_params(self._gl.vehicle.params, with_defaults=with_defaults)
-        r.ack(struct.pack("<I", len(self._file)))
+        f = pack_params(self._gl.vehicle.params, with_defaults=with_defaults)
+        self._files.pop(r.session, None)
+        while len(self._files) >= MAX_SESSIONS:  # the oldest session gives way
+            del self._files[next(iter(self._files))]
+        self._files[r.session] = f
+        r.ack(struct.pack("<I", len(f)))
 
-    def _read(self, r: _Reply, offset: int, size: int) -> None:
-        f = self._file
+    def _read(self, r: _Reply, f: bytes, offset: int, size: int) -> None:
         if offset >= len(f):
             r.nak(ERR_EOF, offset=offset)
             return
         r.ack(f[offset : offset + min(size or MAX_DATA, MAX_DATA)], offset=offset)
 
-    def _burst(self, r: _Reply, offset: int, size: int) -> None:
+    def _burst(self, r: _Reply, f: bytes, offset: int, size: int) -> None:
         """The rest of the file from ``offset`` in packets of the asked size (at most 239
         bytes), the last one flagged burst_complete; past the end: NAK end of file."""
-        f = self._file
         if offset >= len(f):
             r.nak(ERR_EOF, offset=offset)
             return
@@ -153,11 +162,11 @@ class _Reply:
     def __init__(self, gl, link: int, peer: tuple[int, int], seq: int, session: int,
                  opcode: int) -> None:
         self._gl, self._link, self._peer = gl, link, peer
-        self._seq, self._session, self._opcode = seq, session, opcode
+        self._seq, self.session, self._opcode = seq, session, opcode
 
     def _send(self, op: int, data: bytes, offset: int, burst_complete: bool) -> None:
         self._seq = (self._seq + 1) & 0xFFFF
-        payload = HEADER.pack(self._seq, self._session, op, len(data), self._opcode,
+        payload = HEADER.pack(self._seq, self.session, op, len(data), self._opcode,
                               1 if burst_complete else 0, 0, offset) + data
         payload += b"\0" * (251 - len(payload))
         self._gl.send_to(self._link, mav.MAVLink_file_transfer_protocol_message(

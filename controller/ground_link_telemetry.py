@@ -90,6 +90,7 @@ S_MOTORS = mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
 S_AHRS = mav.MAV_SYS_STATUS_AHRS
 S_PREARM = mav.MAV_SYS_STATUS_PREARM_CHECK
 S_GPS = mav.MAV_SYS_STATUS_SENSOR_GPS
+S_GEOFENCE = mav.MAV_SYS_STATUS_GEOFENCE
 S_BATTERY = mav.MAV_SYS_STATUS_SENSOR_BATTERY
 _CONTROL_BITS = S_RATE_CTRL | S_ATT_CTRL | S_ALT_CTRL | S_MOTORS
 
@@ -162,7 +163,8 @@ def sensor_bits(tel: VehicleTelemetry) -> tuple[int, int, int]:
         enabled |= S_AHRS
     if tel.armed:
         enabled |= _CONTROL_BITS
-    health = S_PREARM | (enabled if tel.hil_connected else 0)
+    health = S_PREARM | S_GEOFENCE | (enabled if tel.hil_connected else 0)  # no fence: none
+    # breached (MAVProxy's fence module says "fence breach" on a clear GEOFENCE health bit)
     return present, enabled, health
 
 

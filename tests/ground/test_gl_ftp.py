@@ -97,6 +97,23 @@ def test_writes_listings_and_unknown_opcodes_are_nacked(rig, opcode):
     assert len(out) == 1 and out[0][1] == ftp.OP_NAK
 
 
+def test_the_session_is_the_one_the_open_carried(rig):
+    # GIVEN MAVProxy's way: the client picks the session id (201) in its OpenFileRO
+    opened = _ops(rig.exchange(_request(1, ftp.OP_OPEN_FILE_RO, PARAM, session=201), 0.002))
+    assert opened[0][1] == ftp.OP_ACK
+    # THEN reads in that session are served, reads in another are NAKed
+    ok = _ops(rig.exchange(_request(2, ftp.OP_READ_FILE, size=10, session=201), 0.002))
+    bad = _ops(rig.exchange(_request(3, ftp.OP_READ_FILE, size=10, session=7), 0.002))
+    assert ok[0][1] == ftp.OP_ACK and bad[0][1] == ftp.OP_NAK
+    # AND a second download in another session leaves the first one open (MAVProxy does that)
+    rig.exchange(_request(4, ftp.OP_OPEN_FILE_RO, PARAM, session=202), 0.002)
+    again = _ops(rig.exchange(_request(5, ftp.OP_READ_FILE, size=10, session=201), 0.002))
+    assert again[0][1] == ftp.OP_ACK and again[0][5] == ok[0][5]
+
+
+PARAM = b"@PARAM/param.pck?withdefaults=1"
+
+
 def test_read_without_an_open_session_is_nacked(rig):
     out = _ops(rig.exchange(_request(5, ftp.OP_BURST_READ_FILE, size=239), 0.001))
     assert [(r[1], r[5]) for r in out] == [(ftp.OP_NAK, bytes([ftp.ERR_INVALID_SESSION]))]
