@@ -158,3 +158,25 @@ def test_gps_position_is_within_its_noise_of_the_plants_truth(rig):
     assert len(errors) >= 15
     assert max(errors) <= 4.0 * math.sqrt(2.0) * sigma + 0.02, (max(errors), sigma)
 
+
+
+def test_get_home_position_is_answered_not_unsupported(rig):
+    # GIVEN MAVProxy's request every 2 s: MAV_CMD_GET_HOME_POSITION (410)
+    out = rig.exchange(command_long(mav.MAV_CMD_GET_HOME_POSITION))
+    # THEN it is ACCEPTED and HOME_POSITION follows at once
+    from ground_rig import acks
+
+    assert acks(out, mav.MAV_CMD_GET_HOME_POSITION) == [mav.MAV_RESULT_ACCEPTED]
+    assert rig.gcs.of_type("HOME_POSITION", out)
+
+
+def test_autopilot_version_claims_ftp_and_nothing_unserved():
+    from controller.ground_link_telemetry import CAPABILITIES
+
+    assert CAPABILITIES & mav.MAV_PROTOCOL_CAPABILITY_FTP
+    for absent in (mav.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE,
+                   mav.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY,
+                   mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED,
+                   mav.MAV_PROTOCOL_CAPABILITY_TERRAIN,
+                   mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST):
+        assert not CAPABILITIES & absent
