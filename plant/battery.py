@@ -25,6 +25,8 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from plant.params import ParamError, _Range, _validate
+
 # Open-circuit voltage of one LiPo cell against state of charge (0 .. 1), piecewise linear
 # through typical discharge-curve points (4.20 V full, a plateau near 3.7 V, 3.30 V empty).
 _SOC = (0.0, 0.05, 0.10, 0.20, 0.40, 0.60, 0.80, 0.95, 1.0)
@@ -61,22 +63,20 @@ class BatteryParams:
     rate_hz: float = 10.0
 
     def __post_init__(self) -> None:
-        checks = (
-            ("cells", self.cells, 1, 14),
-            ("capacity_mAh", self.capacity_mAh, 1.0, 1e6),
-            ("internal_resistance_ohm", self.internal_resistance_ohm, 0.0, 10.0),
-            ("efficiency", self.efficiency, 0.05, 1.0),
-            ("avionics_current_A", self.avionics_current_A, 0.0, 100.0),
-            ("initial_soc", self.initial_soc, 0.0, 1.0),
-            ("rate_hz", self.rate_hz, 0.1, 1000.0),
-        )
-        for name, value, lo, hi in checks:
-            if isinstance(value, bool) or not isinstance(value, int | float) or not (
-                math.isfinite(value) and lo <= value <= hi
-            ):
-                raise ValueError(f"BatteryParams {name} = {value!r} outside [{lo}, {hi}]")
-        if not isinstance(self.cells, int):
-            raise ValueError(f"BatteryParams cells = {self.cells!r} must be a whole number")
+        if isinstance(self.cells, bool) or not isinstance(self.cells, int):
+            raise ParamError(f"BatteryParams: cells = {self.cells!r} must be a whole number")
+        _validate(self, _RANGES, "BatteryParams")
+
+
+_RANGES = {
+    "cells": _Range(1, 14),
+    "capacity_mAh": _Range(1.0, 1e6, unit="mAh"),
+    "internal_resistance_ohm": _Range(0.0, 10.0, unit="ohm"),
+    "efficiency": _Range(0.05, 1.0),
+    "avionics_current_A": _Range(0.0, 100.0, unit="A"),
+    "initial_soc": _Range(0.0, 1.0),
+    "rate_hz": _Range(0.1, 1000.0, unit="Hz"),
+}
 
 
 class BatteryState(NamedTuple):

@@ -168,6 +168,7 @@ class PlantLoop:
         self._airborne = False
         self._queue = self.end.other_messages  # where non-HIL messages arrive
         self._next_heartbeat_us = 0
+        self._last_tick_us: int | None = None  # t_us of the flight's last tick, once known
         self._gui = sim.world.gui
         self._t0_wall = time.perf_counter()
         self._next_progress = self._t0_wall + 2.0
@@ -176,9 +177,9 @@ class PlantLoop:
     def _outgoing(self) -> tuple[SensorFrame, tuple[GpsFrame | GroundTruthFrame, ...]]:
         sensor, gps, truth = self.sim.frames()
         battery = self.sim.battery_sample
-        sim = self.sim
-        mt, end = sim.mission_time_us, sim.setup.duration_us
-        if mt is not None and end is not None and mt + sim.dt_us >= end:
+        if self._last_tick_us is None and self.sim.t_start_us is not None:
+            self._last_tick_us = self._flight_end_us(self.sim)
+        if sensor.t_us == self._last_tick_us:
             self._next_heartbeat_us = 0  # the flight's last tick: its end is in the tlog too
         if battery is not None or sensor.t_us >= self._next_heartbeat_us:
             # 10 Hz: a power module's BATTERY_STATUS; 1 Hz of simulation time: a HEARTBEAT,
@@ -193,6 +194,12 @@ class PlantLoop:
         if gps is None:
             return sensor, (() if truth is None else (truth,))
         return sensor, ((gps,) if truth is None else (gps, truth))
+
+    @staticmethod
+    def _flight_end_us(sim: Simulator) -> int:
+        """t_us of the last tick of a flight started at ``sim.t_start_us`` (-1: no end)."""
+        end = sim.setup.duration_us
+        return -1 if end is None else sim.t_start_us + end - sim.dt_us
 
     def service_messages(self) -> None:
         """Handle the non-HIL messages received so far (SET_MESSAGE_INTERVAL ...)."""

@@ -29,6 +29,7 @@ from types import SimpleNamespace
 import pytest
 from ground_mavsdk import free_port
 from pymavlink.dialects.v20 import common as mav
+from test_gl_mavsdk_process import quadhil, stop
 
 from controller.parameters import make_param_table
 from missions.mission_file import load_mission
@@ -121,22 +122,6 @@ class Listener:
         return out
 
 
-def _quadhil(*args: str, log: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "missions", *args], cwd=ROOT,
-                            env=dict(os.environ, MAVLINK20="1"),
-                            stdout=subprocess.DEVNULL, stderr=log.open("w"))
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(5.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(5.0)
-
-
 @pytest.fixture(scope="module")
 def rig(tmp_path_factory) -> Iterator[SimpleNamespace]:
     tmp = tmp_path_factory.mktemp("mavproxy")
@@ -146,11 +131,11 @@ def rig(tmp_path_factory) -> Iterator[SimpleNamespace]:
     procs: list[subprocess.Popen] = []
     try:
         mp.wait_for("Waiting for heartbeat", timeout_s=60.0)  # MAVProxy listens
-        procs.append(_quadhil(
+        procs.append(quadhil(
             "vehicle", "--hil", f"tcp:127.0.0.1:{hil}", "--mission", str(MISSION),
             "--api", f"udpout:127.0.0.1:{api}", "--api", f"udpout:127.0.0.1:{listener.port}",
             "--max-wall-s", "150", log=tmp / "vehicle.err"))
-        procs.append(_quadhil(
+        procs.append(quadhil(
             "plant", "--hil", f"tcpin:127.0.0.1:{hil}", "--mode", "realtime",
             "--duration-s", "150", "--quiet", log=tmp / "plant.err"))
         mp.wait_for("Detected vehicle 1:1", timeout_s=60.0)
@@ -160,7 +145,7 @@ def rig(tmp_path_factory) -> Iterator[SimpleNamespace]:
     finally:
         mp.close()
         for proc in procs:
-            _stop(proc)
+            stop(proc)
         listener.sock.close()
 
 
