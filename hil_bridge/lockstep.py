@@ -124,7 +124,7 @@ class SimulatorEnd:
             self.t_us = t
             self._answered = False
             self._c.ticks_sent += 1
-            tlog = self.link.tlog
+            tlog = getattr(self.link, "tlog", None)
             if tlog is not None:
                 tlog.sim_time_us = t
         link = self.link

@@ -248,7 +248,7 @@ class RealtimeSimulatorEnd:
             self._c.missing_replies += 1
         now = self._clock()
         t = sensor.t_us
-        tlog = self.link.tlog
+        tlog = getattr(self.link, "tlog", None)  # a MavLink (tests may wrap one)
         if tlog is not None:
             tlog.sim_time_us = t
         ok = self.link.send_frames(frames)
