@@ -102,6 +102,16 @@ class EvItem(C.Structure):
     ]
 
 
+class Offboard(C.Structure):
+    _fields_ = [("t_us", C.c_int64), ("has_q", C.c_int), ("q_NB_sp", F4), ("has_rates", C.c_int),
+                ("omega_B_sp_rad_s", F3), ("thrust", C.c_float)]
+
+
+class Counters(C.Structure):
+    _fields_ = [(n, C.c_uint32) for n in ("ticks", "bad_sensor_frames", "truth_stale_ticks",
+                                          "non_increasing_time", "refused_gains")]
+
+
 class Mode(C.Structure):
     _fields_ = [("main", C.c_uint8), ("sub", C.c_uint8)]
 
@@ -225,11 +235,13 @@ def load(path: str | os.PathLike | None = None) -> C.CDLL:
     _proto(lib, "fc_disarm", C.c_int, vp)
     _proto(lib, "fc_set_adaptation", C.c_int, vp, C.c_int)
     _proto(lib, "fc_set_mode", C.c_int, vp, Mode)
+    _proto(lib, "fc_set_offboard_setpoint", C.c_int, vp, C.POINTER(Offboard))
     _proto(lib, "fc_mission_load", C.c_int, vp, C.POINTER(Event), C.c_int32)
     _proto(lib, "fc_mission_pop_reached", C.c_int32, vp, C.POINTER(C.c_int32), C.c_int32)
     _proto(lib, "fc_param_get", C.c_float, vp, C.c_int)
     _proto(lib, "fc_param_set", C.c_int, vp, C.c_int, C.c_float, C.POINTER(C.c_float))
     _proto(lib, "fc_get_telemetry", None, vp, C.POINTER(Telemetry))
+    _proto(lib, "fc_get_counters", C.POINTER(Counters), vp)
     _proto(
         lib,
         "fc_log_row",
@@ -362,6 +374,19 @@ class CFlightCore:
     def set_adaptation(self, enabled: bool) -> int:
         return self.lib.fc_set_adaptation(self.core, int(enabled))
 
+    def set_mode(self, mode) -> int:
+        """A ``controller.vehicle_api.FlightMode``; FC_OK or the refusal code."""
+        return self.lib.fc_set_mode(self.core, Mode(mode.main, mode.sub))
+
+    def set_offboard_setpoint(self, sp) -> int:
+        """A ``controller.vehicle_api.OffboardSetpoint``."""
+        rec = Offboard(t_us=sp.t_us, thrust=sp.thrust)
+        if sp.q_NB_sp is not None:
+            rec.has_q, rec.q_NB_sp[:] = 1, sp.q_NB_sp
+        if sp.omega_B_sp_rad_s is not None:
+            rec.has_rates, rec.omega_B_sp_rad_s[:] = 1, sp.omega_B_sp_rad_s
+        return self.lib.fc_set_offboard_setpoint(self.core, C.byref(rec))
+
     def set_gps(self, gps) -> None:
         """A ``GpsFrame`` (repeats of the same fix are passed on too: the C filter ignores
         them, as the Python one does)."""
@@ -435,6 +460,17 @@ class CFlightCore:
         Python row has NaN)."""
         self.lib.fc_log_row(self.core, C.byref(self._t), C.byref(self._mt), self._row)
         return (self._t.value, self._mt.value, *self._row)
+
+    def counters(self) -> dict[str, int]:
+        """The core's counters, by the names of ``FlightCore.counters``."""
+        c = self.lib.fc_get_counters(self.core).contents
+        return {name: getattr(c, name) for name, _ in Counters._fields_}
+
+    def pop_reached(self) -> list[int]:
+        """Indices of the mission items run since the last call."""
+        out = (C.c_int32 * 256)()
+        n = self.lib.fc_mission_pop_reached(self.core, out, 256)
+        return list(out[:n])
 
     def telemetry_record(self) -> Telemetry:
         t = Telemetry()

@@ -81,6 +81,8 @@ def _fly(lib, name: str) -> dict:
         "design": setup.design,
         "name": name,
         "adaptive_ticks": int(p[:, COL["adaptive"]].sum()),
+        "telemetry": (py.telemetry(), cc.telemetry_record()),
+        "reached": (py.pop_reached(), cc.pop_reached()),
     }
 
 
@@ -152,3 +154,26 @@ def test_saturation_decisions_agree(flight):
     differ = int(np.sum(flight["py"][:, s] != flight["c"][:, s]))
     assert differ <= 5
     assert int(np.sum(flight["py"][:, s] != 0)) > 10  # the flights do saturate
+
+
+def test_telemetry_and_mission_progress_agree_at_the_end(flight):
+    # GIVEN both cores after the whole flight  THEN the ground link's snapshot is the same
+    py, c = flight["telemetry"]
+    assert (c.armed, c.adaptive, c.landed) == (py.armed, py.adaptive, py.landed)
+    assert (c.mode.main, c.mode.sub) == (py.mode.main, py.mode.sub)
+    assert (c.mission_current, c.mission_count) == (py.mission_current, py.mission_count)
+    assert c.has_estimate and c.has_command and c.has_height and c.hil_connected
+    assert np.allclose(c.q_NB[:], py.q_NB, atol=1e-4)
+    assert np.allclose(c.omega_B_rad_s[:], py.omega_B_rad_s, atol=1e-4)
+    assert np.allclose(c.q_NB_cmd[:], py.q_NB_cmd, atol=1e-4)
+    assert np.allclose(c.omega_B_cmd_rad_s[:], py.omega_B_cmd_rad_s, atol=1e-3)
+    f_total_max = 4.0 * flight["design"].thrust_max_N
+    assert c.thrust_cmd == pytest.approx(py.thrust_cmd, abs=0.1 / f_total_max)  # |ΔF_z| bound
+    assert c.height_m == pytest.approx(py.height_m, abs=1e-4)
+    assert np.allclose(c.theta_hat[:], py.theta_hat, atol=1e-3)
+    assert np.allclose(c.lambda_hat[:], py.lambda_hat, rtol=3e-3)
+    assert np.allclose(c.tau_d_hat[:], py.tau_d_hat, atol=0.2)
+    assert np.allclose(c.accel_B_m_s2[:], py.accel_B_m_s2, atol=0.0)
+    # and the mission items were reached in the same order (MISSION_ITEM_REACHED)
+    assert flight["reached"][1] == flight["reached"][0] and flight["reached"][0]
+
