@@ -246,6 +246,14 @@ static void test_flight_core(void)
     }
     fc_get_telemetry(&core, &t);
     CHECK(t.armed && t.has_estimate && t.has_command && !t.adaptive);
+    /* a non-finite IMU sample is counted and skipped: the answer stays finite */
+    s.t_us += 1000;
+    s.gyro_B_rad_s[0] = NAN;
+    CHECK(fc_step(&core, &s, 0, &act) == FC_OK);
+    CHECK(fc_get_counters(&core)->bad_sensor_frames == 1);
+    for (i = 0; i < 4; i++)
+        CHECK(isfinite(act.controls[i]) && act.controls[i] >= 0.0f && act.controls[i] <= 1.0f);
+    s.gyro_B_rad_s[0] = 0.0f;
     /* parameters: range-checked, applied before the next tick */
     CHECK(fc_param_set(&core, P_ATT_KQ, -1.0f, 0) == FC_ERR_PARAM);
     CHECK(fc_param_set(&core, P_ADAPTIVE, 1.0f, 0) == FC_OK);
