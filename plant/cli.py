@@ -31,8 +31,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = parser
     p.add_argument("--hil", default=None, metavar="URL",
                    help=f"link to serve: tcpin:HOST:PORT (PX4 dials it), udpin:HOST:PORT, "
-                        f"DEVICE,BAUD (serial), or udpout:HOST:PORT for PX4's UDP mode "
-                        f"(simulator_mavlink -u, where PX4 binds) (default {DEFAULT_HIL})")
+                        f"DEVICE,BAUD (serial), udpout:HOST:PORT for PX4's UDP mode "
+                        f"(simulator_mavlink -u, where PX4 binds), or json:HOST:PORT for an "
+                        f"ArduPilot SITL started with --model JSON:HOST (port 9002; quad-X "
+                        f"order, ground start) (default {DEFAULT_HIL})")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default=None,
                    help="lockstep (one tick per reply, default) or realtime (wall clock, "
                         "zero-order hold)")
@@ -82,6 +84,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="write how the run ended, its times and the link counters as JSON")
 
 
+def url_is_json(url: str | None) -> bool:
+    """True for ArduPilot's JSON link (``json:HOST[:PORT]``, ``plant.simulator_json``)."""
+    return bool(url) and url.startswith("json:")
+
+
 def build_setup(args: argparse.Namespace):
     """The ``PlantSetup`` of the mission (if any) with the command-line overrides."""
     from plant.setup import PlantSetup
@@ -93,6 +100,10 @@ def build_setup(args: argparse.Namespace):
     else:
         base = PlantSetup()
     px4 = {"rate_hz": 250, "geometry": "px4_quad_x", "start": "ground"} if args.px4 else {}
+    if url_is_json(args.hil):  # ArduCopter: its quad-X order, takes off itself
+        from plant.ardupilot_json import ARDUPILOT_GEOMETRY
+
+        px4 = {"geometry": ARDUPILOT_GEOMETRY, "start": "ground"}
     over = {
         "rate_hz": args.rate_hz,
         "geometry": args.geometry,
@@ -137,6 +148,10 @@ def main(args: argparse.Namespace) -> int:
     except (ValueError, TypeError, OSError) as exc:
         print(f"quadhil plant: {exc}", file=sys.stderr)
         return 2
+    if url_is_json(args.hil):
+        from plant.simulator_json import serve_json
+
+        return serve_json(args, setup, args.hil)
     policy = args.policy or ("px4" if args.px4 else "strict")
     mode = args.mode or "lockstep"
     url = args.hil or DEFAULT_HIL
