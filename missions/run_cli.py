@@ -14,6 +14,8 @@ from pathlib import Path
 from missions.mission_file import LINKS, MissionError, load_mission, shipped_missions
 from missions.runner import SERIAL_BAUD, RunError, RunOptions, run_mission
 
+AUTOPILOTS = ("none", "ardupilot")
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = parser
@@ -81,6 +83,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the vehicle this runner starts: quadhil vehicle (python) or the C firmware's "
         "host build (firmware: built with make -C firmware host if needed)",
     )
+    p.add_argument(
+        "--autopilot",
+        choices=AUTOPILOTS,
+        default="none",
+        help="who flies the plant: none (our vehicle, default) or ardupilot (ArduCopter SITL "
+        "on ArduPilot's JSON physics link: takes off to start_height_m, flies the attitude "
+        "events as GUIDED targets, lands)",
+    )
+    p.add_argument(
+        "--ardupilot-build",
+        metavar="DIR",
+        default=None,
+        help="ArduPilot SITL build with bin/arducopter and params/copter.parm "
+        "(default $ARDUPILOT_SITL_BUILD)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -102,6 +119,8 @@ def main(args: argparse.Namespace) -> int:
         gcs_url=args.gcs or None,
         progress=None if args.quiet else sys.stderr,
         vehicle_program=args.vehicle_program,
+        autopilot=args.autopilot,
+        ardupilot_build=args.ardupilot_build,
     )
     previous = signal.signal(signal.SIGTERM, _interrupt)  # stop as Ctrl-C does: logs kept
     try:

@@ -78,6 +78,9 @@ class RunOptions:
     plots : write plots/*.png (batch runs may skip them).
     vehicle_program : "python" (``quadhil vehicle``) or "firmware" (the C firmware's host
         build, ``missions.fw_vehicle``).
+    autopilot : who flies the plant: "none" (our vehicle) or "ardupilot" (ArduCopter SITL
+        on the JSON link, ``missions.ardupilot_flight``).
+    ardupilot_build : the ArduPilot SITL build (default: $ARDUPILOT_SITL_BUILD).
     """
 
     out_dir: Path
@@ -93,6 +96,8 @@ class RunOptions:
     python: str = sys.executable
     plots: bool = True
     vehicle_program: str = "python"
+    autopilot: str = "none"
+    ardupilot_build: str | None = None
 
 
 @dataclass(frozen=True)
@@ -136,7 +141,9 @@ def run_mission(mission: Mission, options: RunOptions) -> RunResult:
         )
     aborted = None
     try:
-        if mission.link == "memory":
+        if options.autopilot == "ardupilot":
+            extra = _fly_ardupilot(mission, out, options)
+        elif mission.link == "memory":
             extra = _fly_in_memory(mission, out, options)
         else:
             extra = _fly_processes(mission, out, options)
@@ -153,6 +160,17 @@ def run_mission(mission: Mission, options: RunOptions) -> RunResult:
 def _say(options: RunOptions, text: str) -> None:
     if options.progress is not None:
         print(text, file=options.progress, flush=True)
+
+
+def _fly_ardupilot(mission: Mission, out: Path, options: RunOptions) -> dict[str, Any]:
+    from missions.ardupilot_flight import FlightError, fly_ardupilot
+    from missions.ardupilot_sitl import SitlError
+    from plant.simulator_link import PlantRunError
+
+    try:
+        return fly_ardupilot(mission, out, options.ardupilot_build, options.progress)
+    except (SitlError, FlightError, PlantRunError) as exc:
+        raise RunError(str(exc)) from None
 
 
 # -- in memory ----------------------------------------------------------------------------

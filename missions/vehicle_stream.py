@@ -29,7 +29,7 @@ from hil_bridge.ticklog import read_ticklog, write_csv
 from missions.telemetry import FROM_VEHICLE
 
 STREAM_RATE_HZ = 250.0
-_ESTIMATES = tuple(f"{p}{i}" for p in ("theta", "lambda", "taud") for i in (1, 2, 3))
+ESTIMATE_NAMES = tuple(f"{p}{i}" for p in ("theta", "lambda", "taud") for i in (1, 2, 3))
 # what the telemetry join needs of a vehicle log
 VEHICLE_COLUMNS = ("t_us", "mission_t_us", *FROM_VEHICLE)
 
@@ -44,7 +44,7 @@ class StreamRecorder:
         self._lock = threading.Lock()
         self.attitude: list[tuple[float, ...]] = []  # (t_ms, w, x, y, z, p, q, r)
         self.target: list[tuple[float, ...]] = []  # (t_ms, w, x, y, z, p, q, r)
-        self.estimates: dict[str, list[tuple[float, float]]] = {n: [] for n in _ESTIMATES}
+        self.estimates: dict[str, list[tuple[float, float]]] = {n: [] for n in ESTIMATE_NAMES}
         self._handles = [
             self._direct.subscribe_message("ATTITUDE_QUATERNION", self._on_attitude),
             self._direct.subscribe_message("ATTITUDE_TARGET", self._on_target),
@@ -135,9 +135,21 @@ def _hold(t_us: np.ndarray, samples: list[tuple[float, ...]], width: int) -> np.
 
 
 def vehicle_log_from_stream(
-    plant_csv: str | Path, stream_json: str | Path, mission: Any, out_csv: str | Path
+    plant_csv: str | Path,
+    stream_json: str | Path,
+    mission: Any,
+    out_csv: str | Path,
+    *,
+    t_start_us: int | None = None,
+    t_end_us: int | None = None,
+    yaw_rad: float | None = None,
 ) -> int:
-    """Write the vehicle log (``VEHICLE_COLUMNS``) at the plant's ticks; returns its rows."""
+    """Write the vehicle log (``VEHICLE_COLUMNS``) at the plant's ticks; returns its rows.
+
+    t_start_us : the tick of mission time 0 (default: the vehicle's first armed answer);
+    t_end_us : leave out the ticks after it (default: none); yaw_rad : the heading q_r
+    holds (default: the true heading at mission time 0). An autopilot that takes off
+    itself (``missions.ardupilot_flight``) starts the mission after its takeoff."""
     header, plant = read_ticklog(plant_csv)
     col = {c: i for i, c in enumerate(header)}
     t_us = plant[:, col["t_us"]]
@@ -148,19 +160,23 @@ def vehicle_log_from_stream(
     # the vehicle's flight start: its first armed answer; in real time the plant applies a
     # command one tick after the frame it answers (causal zero-order hold), in lockstep at once
     delay_us = 1_000_000 // mission.rate_hz if mission.mode == "realtime" else 0
-    t_start = t_us[armed_at[0]] - delay_us
+    t_start = t_us[armed_at[0]] - delay_us if t_start_us is None else t_start_us
     stream = json.loads(Path(stream_json).read_text(encoding="utf-8"))
     est = _hold(t_us, [tuple(r) for r in stream["attitude"]], 7)
     cmd = _hold(t_us, [tuple(r) for r in stream["target"]], 7)
     hats = np.stack(
-        [_hold(t_us, [tuple(r) for r in stream["estimates"][n]], 1)[:, 0] for n in _ESTIMATES], -1
+        [_hold(t_us, [tuple(r) for r in stream["estimates"][n]], 1)[:, 0] for n in ESTIMATE_NAMES],
+        -1,
     )
 
     # q_r: the sequencer the vehicle runs, on the mission's events, from the flight start
     seq = Sequencer()
     seq.load(mission.controller_events)
-    q0 = plant[armed_at[0], [col[f"true_q{c}"] for c in "wxyz"]]
-    seq.hold(0.0, 0.0, quat.to_euler_zyx(tuple(q0))[2], None)
+    if yaw_rad is None:
+        i0 = armed_at[0] if t_start_us is None else min(
+            int(np.searchsorted(t_us, t_start)), len(t_us) - 1)
+        yaw_rad = quat.to_euler_zyx(tuple(plant[i0, [col[f"true_q{c}"] for c in "wxyz"]]))[2]
+    seq.hold(0.0, 0.0, yaw_rad, None)
     adaptive_now = bool(mission.controller.get("ADAPTIVE", 0))
     n = len(t_us)
     ref = np.full((n, 4), math.nan)
@@ -169,6 +185,8 @@ def vehicle_log_from_stream(
         mt = int(t_us[i] - t_start)
         if mt < 0:
             continue
+        if t_end_us is not None and t_us[i] > t_end_us:
+            break  # left out below
         for ev in seq.step(mt):
             if isinstance(ev, AdaptationSwitch):
                 adaptive_now = ev.enabled
@@ -179,7 +197,10 @@ def vehicle_log_from_stream(
         names = [f"{src}_q{c}" for c in "wxyz"] + [f"{src}_{a}_rad_s" for a in "pqr"]
         cols.update(zip(names, held.T))
     cols.update(zip([f"ref_q{c}" for c in "wxyz"], ref.T))
-    cols.update(zip([f"{name}_hat" for name in _ESTIMATES], hats.T))
+    cols.update(zip([f"{name}_hat" for name in ESTIMATE_NAMES], hats.T))
     nan = np.full(n, math.nan)  # not streamed: model error, torques, saturation, height
-    write_csv(out_csv, VEHICLE_COLUMNS, np.stack([cols.get(c, nan) for c in VEHICLE_COLUMNS], -1))
-    return n
+    rows = np.stack([cols.get(c, nan) for c in VEHICLE_COLUMNS], -1)
+    if t_end_us is not None:
+        rows = rows[t_us <= t_end_us]
+    write_csv(out_csv, VEHICLE_COLUMNS, rows)
+    return len(rows)
