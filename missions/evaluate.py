@@ -5,10 +5,15 @@ Every scenario is one mission with a fixed seed, flown in lockstep over the in-m
 * ``paper`` — the paper's law with the adaptive augmentation on from the start;
 * ``paper-baseline`` — the paper's baseline (24) alone (adaptation off);
 * ``px4`` — PX4's cascade (tilt-prioritized attitude P + rate PID), PX4's default gains;
-* ``lee`` — Lee, Leok and McClamroch's geometric SO(3) law at the paper's bandwidth.
+* ``lee`` — Lee, Leok and McClamroch's geometric SO(3) law at the paper's bandwidth;
+* ``ardupilot-sitl`` — the real ArduCopter SITL (its EKF, its attitude controller) on the
+  plant over ArduPilot's JSON link, when a build is given (``--ardupilot-build`` or
+  $ARDUPILOT_SITL_BUILD): it takes off to the hover height, the scenario's events and pulses
+  run from ``missions.ardupilot_flight.TAKEOFF_S`` after arming (the same mission times), the
+  pulses flown as GUIDED attitude targets; its q_c is ArduCopter's own attitude target.
 
-All share the estimator (complementary filter), the trajectory generator, the prioritized
-allocation and the height hold, and track the same command q_c. The flight: hover, the
+The in-memory laws share the estimator (complementary filter), the trajectory generator, the
+prioritized allocation and the height hold, and track the same command q_c. The flight: hover, the
 scenario's event at 1 s (payload, disturbance), then four alternating 20° roll pulses of
 0.35 s from 4 s. The scorecard (Markdown and JSON) gives, per scenario and law, the attitude
 error against q_c (RMS and max over the pulse windows, degrees), rise time and overshoot of the
@@ -22,10 +27,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -36,6 +42,10 @@ LAWS: tuple[tuple[str, str, bool], ...] = (
     ("paper-baseline", "paper", False),
     ("px4", "px4", False),
     ("lee", "lee", False),
+)
+SITL_AUTOPILOTS: tuple[tuple[str, str], ...] = (
+    # (label, RunOptions.autopilot): a real autopilot's SITL flying the cell's mission
+    ("ardupilot-sitl", "ardupilot"),
 )
 J = (6.5e-3, 6.5e-3, 1.2e-2)
 
@@ -137,18 +147,28 @@ def mission_text(scenario: Scenario, law: str, adaptive: bool) -> str:
     return "\n".join(parts)
 
 
-def _fly_cell(scenario_name: str, label: str, out_dir: str) -> dict[str, Any]:
-    """Worker: fly one cell in memory; returns its scorecard entry (no wall-clock figures)."""
+def _fly_cell(
+    scenario_name: str, label: str, out_dir: str, builds: dict[str, str] | None = None
+) -> dict[str, Any]:
+    """Worker: fly one cell (in memory, or a real autopilot's SITL for the labels of
+    ``SITL_AUTOPILOTS``); returns its scorecard entry (no wall-clock figures)."""
     from missions.metrics import _window, tilt_error_deg
     from missions.mission_file import parse_mission
     from missions.runner import RunOptions, run_mission
 
     scenario = next(s for s in SCENARIOS if s.name == scenario_name)
-    law, adaptive = next((lw, a) for lab, lw, a in LAWS if lab == label)
+    autopilot = dict(SITL_AUTOPILOTS).get(label)
+    if autopilot is None:
+        law, adaptive = next((lw, a) for lab, lw, a in LAWS if lab == label)
+    else:
+        law, adaptive = "paper", False  # not flown: the autopilot's own controller flies
     mission = parse_mission(
         mission_text(scenario, law, adaptive), source=f"{scenario_name}-{label}.toml"
     )
-    result = run_mission(mission, RunOptions(out_dir=Path(out_dir), progress=None, plots=False))
+    options = RunOptions(out_dir=Path(out_dir), progress=None, plots=False)
+    if autopilot is not None:
+        options = replace(options, autopilot=autopilot, ardupilot_build=(builds or {})[label])
+    result = run_mission(mission, options)
     tel = result.telemetry
     sl = _window(tel.t_s, PULSES_T_S - 1.0, PULSES_T_S)
     hover_tilt = float(tilt_error_deg(tel)[sl].mean())
@@ -187,20 +207,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=[s.name for s in SCENARIOS],
         help="fly only this scenario",
     )
+    parser.add_argument(
+        "--ardupilot-build",
+        metavar="DIR",
+        default=None,
+        help="also fly every scenario with the real ArduCopter SITL of this build "
+        "(ardupilot-sitl; default $ARDUPILOT_SITL_BUILD, none: left out)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
 def run_matrix(
-    out: Path, jobs: int, only: list[str] | None = None, progress: Any = sys.stderr
+    out: Path,
+    jobs: int,
+    only: list[str] | None = None,
+    progress: Any = sys.stderr,
+    builds: dict[str, str] | None = None,
 ) -> dict[str, Any]:
-    """Fly the matrix; returns the scorecard (also written as scorecard.json / .md)."""
+    """Fly the matrix; returns the scorecard (also written as scorecard.json / .md).
+
+    builds : label of ``SITL_AUTOPILOTS`` -> its SITL build; those labels are flown too."""
+    builds = dict(builds or {})
     scenarios = [s for s in SCENARIOS if not only or s.name in only]
-    cells = [(s.name, label) for s in scenarios for label, _, _ in LAWS]
+    labels = [label for label, _, _ in LAWS] + [lab for lab, _ in SITL_AUTOPILOTS if lab in builds]
+    cells = [(s.name, label) for s in scenarios for label in labels]
     results: dict[tuple[str, str], dict[str, Any]] = {}
     t0 = time.perf_counter()
     ctx = get_context("spawn")
     with ProcessPoolExecutor(max_workers=max(1, jobs), mp_context=ctx) as pool:
-        futures = {pool.submit(_fly_cell, s, lab, str(out / s / lab)): (s, lab) for s, lab in cells}
+        futures = {
+            pool.submit(_fly_cell, s, lab, str(out / s / lab), builds): (s, lab)
+            for s, lab in cells
+        }
         for k, fut in enumerate(as_completed(futures), 1):
             key = futures[fut]
             results[key] = fut.result()
@@ -219,14 +257,14 @@ def run_matrix(
             "estimator": "complementary filter",
             "attitude": "true (plant)",
         },
-        "laws": [label for label, _, _ in LAWS],
+        "laws": labels,
         "scenarios": [
             {
                 "name": s.name,
                 "title": s.title,
                 "mismatch": s.mismatch,
                 "seed": s.seed,
-                "results": {lab: results[(s.name, lab)] for lab, _, _ in LAWS},
+                "results": {lab: results[(s.name, lab)] for lab in labels},
             }
             for s in scenarios
         ],
@@ -234,7 +272,7 @@ def run_matrix(
     (out / "scorecard.json").write_text(json.dumps(card, indent=2) + "\n", encoding="utf-8")
     (out / "scorecard.md").write_text(scorecard_markdown(card), encoding="utf-8")
     for s in scenarios:
-        comparison_plot(out, s)
+        comparison_plot(out, s, labels)
     return card
 
 
@@ -281,7 +319,7 @@ def scorecard_markdown(card: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def comparison_plot(out: Path, scenario: Scenario) -> Path:
+def comparison_plot(out: Path, scenario: Scenario, labels: list[str] | None = None) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -296,24 +334,25 @@ def comparison_plot(out: Path, scenario: Scenario) -> Path:
         "paper-baseline": "tab:cyan",
         "px4": "tab:orange",
         "lee": "tab:green",
+        "ardupilot-sitl": "tab:red",
     }
-    for k, (label, _, _) in enumerate(LAWS):
+    for k, label in enumerate(labels or [lab for lab, _, _ in LAWS]):
         tel = Telemetry.from_csv(out / scenario.name / label / "telemetry.csv")
         t = tel.t_s
         if k == 0:
             axes[0].plot(t, tel.column("ref_roll_deg"), color="0.6", lw=1.0, label="reference")
         style = "--" if label == "lee" else "-"  # lee flies like paper-baseline: dashed on top
         axes[0].plot(
-            t, tel.column("true_roll_deg"), color=colors[label], lw=1.0, ls=style, label=label
+            t, tel.column("true_roll_deg"), color=colors.get(label), lw=1.0, ls=style, label=label
         )
         axes[1].plot(
             t,
             angle_between_deg(tel.quat("true_"), tel.quat("cmd_")),
-            color=colors[label],
+            color=colors.get(label),
             lw=1.0,
             label=label,
         )
-        axes[2].plot(t, tilt_error_deg(tel), color=colors[label], lw=1.0, label=label)
+        axes[2].plot(t, tilt_error_deg(tel), color=colors.get(label), lw=1.0, label=label)
     axes[0].set_ylabel("roll [deg]")
     axes[1].set_ylabel("error vs q_c [deg]")
     axes[2].set_ylabel("tilt vs q_r [deg]")
@@ -333,8 +372,18 @@ def main(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    builds = {}
+    ardupilot = args.ardupilot_build or os.environ.get("ARDUPILOT_SITL_BUILD")
+    if ardupilot:
+        from missions.ardupilot_sitl import SitlError, find_build
+
+        try:
+            builds["ardupilot-sitl"] = str(find_build(ardupilot).root)
+        except SitlError as exc:
+            print(f"quadhil evaluate: {exc}", file=sys.stderr)
+            return 2
     try:
-        card = run_matrix(out, args.jobs, args.only, None if args.quiet else sys.stderr)
+        card = run_matrix(out, args.jobs, args.only, None if args.quiet else sys.stderr, builds)
     except Exception as exc:  # a failed flight names itself in the message
         print(f"quadhil evaluate: {exc}", file=sys.stderr)
         return 1
