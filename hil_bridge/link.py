@@ -38,6 +38,11 @@ _HDR10 = struct.Struct("<BBBBBBBHB")
 _U16 = struct.Struct("<H")
 _INVALID = INVALID
 _crc = crc_x25
+HELLO_MSG_IDS = frozenset({
+    mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS,
+    mavlink.MAVLINK_MSG_ID_HIL_SENSOR, mavlink.MAVLINK_MSG_ID_HIL_GPS,
+    mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION,
+})  # fmt: skip
 
 
 class MavLink:
@@ -102,6 +107,8 @@ class MavLink:
         self._datagram = bool(transport.is_datagram)
         self._encode = self.encoder.encode
         self.had_data = False  # did the last recv read any bytes (even garbage)?
+        if hasattr(transport, "accept_peer") and transport.accept_peer is None:
+            transport.accept_peer = self.is_hello  # a UDP server: who may become its peer
 
     @property
     def system_id(self) -> int:
@@ -116,6 +123,34 @@ class MavLink:
         """The transport lost its peer and serves no new one yet."""
         t = self.transport
         return t.peer is None and getattr(t, "peer_losses", 0) > 0
+
+    def is_hello(self, data: bytes) -> bool:
+        """Does this datagram hold a whole, CRC-valid MAVLink 2 frame of the HIL link
+        (``HELLO_MSG_IDS``) from the expected system (``peer_system_id``: fixed, or the one
+        the link locked onto; signed when unsigned frames are refused)? Only such a sender
+        may become a server's peer."""
+        n, i = len(data), 0
+        while i + 12 <= n:
+            if data[i] != 0xFD:
+                i = data.find(b"\xfd", i + 1)
+                if i < 0:
+                    return False
+                continue
+            ln, flags, sysid = data[i + 1], data[i + 2], data[i + 5]
+            mid = data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16
+            end = i + 12 + ln
+            extra = CRC_EXTRA.get(mid)
+            if (
+                end <= n
+                and extra is not None
+                and mid in HELLO_MSG_IDS
+                and _crc(data[i + 1 : end - 2] + extra) == _U16.unpack_from(data, end - 2)[0]
+                and (self.peer_system_id is None or sysid == self.peer_system_id)
+                and (self._accept_unsigned or flags & IFLAG_SIGNED)
+            ):
+                return True
+            i += 1
+        return False
 
     # ------------------------------------------------------------------ sending
 

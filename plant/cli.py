@@ -70,6 +70,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         f"0: never; default {LOCKSTEP_SPIN_S * 1e6:g})")
     p.add_argument("--boot-timeout-s", type=float, default=120.0,
                    help="give up when no peer or no first reply within this time (default 120)")
+    p.add_argument("--peer-timeout-s", type=float, default=1.0,
+                   help="UDP server: after this much silence of its peer, another sender of a "
+                        "valid HIL frame may become the peer (a restarted vehicle: real time "
+                        "resumes, lockstep ends with an error) (default 1)")
+    p.add_argument("--vehicle-sysid", type=int, default=1, metavar="ID",
+                   help="the MAVLink system id of the vehicle: frames of other systems are "
+                        "refused, and only this system can become the peer (default 1, as "
+                        "PX4 and our vehicle)")
     p.add_argument("--link-loss-s", type=float, default=0.5,
                    help="realtime: stop the rotors after this much silence (default 0.5)")
     p.add_argument("--allow-serial-over", action="store_true",
@@ -137,7 +145,8 @@ def main(args: argparse.Namespace) -> int:
     if not math.isfinite(args.spin_us) or args.spin_us < 0:
         print(f"quadhil plant: --spin-us = {args.spin_us!r} must be >= 0", file=sys.stderr)
         return 2
-    for name in ("reply_timeout_s", "hold_timeout_s", "boot_timeout_s", "link_loss_s"):
+    for name in ("reply_timeout_s", "hold_timeout_s", "boot_timeout_s", "link_loss_s",
+                 "peer_timeout_s"):
         value = getattr(args, name)
         if not math.isfinite(value) or value <= 0:
             print(f"quadhil plant: --{name.replace('_', '-')} = {value!r} must be > 0",
@@ -176,13 +185,14 @@ def main(args: argparse.Namespace) -> int:
                   "rate, or pass --allow-serial-over)", file=sys.stderr)
             return 2
     try:
-        transport = open_transport(url)
+        transport = open_transport(
+            url, **({"peer_timeout_s": args.peer_timeout_s} if spec.scheme == "udpin" else {}))
     except (ValueError, OSError) as exc:
         print(f"quadhil plant: cannot open --hil {url!r}: {exc}", file=sys.stderr)
         return 2
     try:
         link = MavLink(transport, system_id=1, component_id=200, signing=args.signing_key,
-                       tlog_path=args.tlog)
+                       tlog_path=args.tlog, peer_system_id=args.vehicle_sysid)
     except (ValueError, OSError) as exc:
         transport.close()
         print(f"quadhil plant: {exc}", file=sys.stderr)

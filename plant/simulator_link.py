@@ -286,8 +286,9 @@ class PlantLoop:
             self.close_log()
         if ended == "peer_lost" and self.sim.setup.duration_s is not None:
             raise PlantRunError(
-                f"plant: the HIL peer left at tick {self.end.tick} (time_usec {self.end.t_us}) "
-                f"before the end of the mission ({self.sim.setup.duration_s} s)\n"
+                f"plant: the HIL peer left after tick {self.ticks} (sim t "
+                f"{self.sim.t_us * 1e-6:.3f} s, time_usec {self.sim.t_us}) before the end of the "
+                f"mission ({self.sim.setup.duration_s} s)\n"
                 + self.link.counters.snapshot().format(self.link.transport.url)
             )
         return result
@@ -361,6 +362,8 @@ class PlantLoop:
         first = end.boot(self._boot_frames, rate_hz=sim.setup.rate_hz,
                          timeout_s=self.boot_timeout_s)
         self.apply(first)
+        link = self.link
+        generation = link.generation
         while True:
             if sim.finished:
                 return "duration"
@@ -372,6 +375,11 @@ class PlantLoop:
             act = end.wait_reply()
             if act is None:
                 return "peer_lost"
+            if link.generation != generation:
+                raise PlantRunError(
+                    f"plant: a new HIL peer {link.transport.peer} took over after tick "
+                    f"{self.ticks} (sim t {sim.t_us * 1e-6:.3f} s): a lockstep flight cannot "
+                    "go on with another vehicle")
             self.apply(act)
             if not self.ticks & 255:
                 self._progress()

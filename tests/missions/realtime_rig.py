@@ -1,0 +1,224 @@
+"""Real-time flights of our plant and vehicle as two processes over UDP, and a flood from a
+third process: what the reliability tests share.
+
+``fly(tmp, name, mission_text, during=...)`` starts ``quadhil plant`` (udpin, real time) and
+``quadhil vehicle`` (udpout, armed), calls ``during(plant_port, vehicle)`` once the plant has
+its peer, waits for the end, and returns the flight (``Flight``: telemetry, the plant's
+summary, both outputs). Every process is stopped in a ``finally``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from missions.attitude_arrays import angle_between_deg
+from missions.metrics import Telemetry
+from missions.telemetry import TELEMETRY_COLUMNS, join_logs
+
+ROOT = Path(__file__).resolve().parents[2]
+ENV = dict(os.environ, MAVLINK20="1", PYTHONUNBUFFERED="1")
+
+
+def free_port(kind: int = socket.SOCK_DGRAM) -> int:
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Proc:
+    """A child process whose stderr lines are collected by a thread."""
+
+    def __init__(self, *args: str, stdout: Any = subprocess.DEVNULL):
+        self.popen = subprocess.Popen(
+            [sys.executable, "-m", "missions.cli", *args],
+            cwd=ROOT,
+            env=ENV,
+            stdout=stdout,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        self.lines: list[str] = []
+        self._reader = threading.Thread(
+            target=lambda: self.lines.extend(self.popen.stderr), daemon=True
+        )
+        self._reader.start()
+
+    def wait_line(self, text: str, timeout_s: float) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not any(text in line for line in self.lines):
+            if time.monotonic() > deadline or self.popen.poll() is not None:
+                raise AssertionError(f"no line with {text!r}:\n{self.text}")
+            time.sleep(0.02)
+
+    @property
+    def text(self) -> str:
+        return "".join(self.lines)
+
+    def stop(self, timeout_s: float = 10.0) -> int:
+        p = self.popen
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+            try:
+                p.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout_s)
+        self._reader.join(5.0)
+        return p.returncode
+
+
+@dataclass
+class Flight:
+    tel: Telemetry
+    summary: dict
+    plant: str
+    vehicle: str
+
+    def rms_error_vs_cmd_deg(self) -> float:
+        err = angle_between_deg(self.tel.quat("true_"), self.tel.quat("cmd_"))
+        return float(np.sqrt(np.mean(np.square(err))))
+
+    def max_error_vs_cmd_deg(self) -> float:
+        return float(np.max(angle_between_deg(self.tel.quat("true_"), self.tel.quat("cmd_"))))
+
+
+def fly(
+    tmp: Path,
+    name: str,
+    mission_text: str,
+    *,
+    during: Callable[[int, Proc], Any] | None = None,
+    vehicle_args: tuple[str, ...] = ("--api", "none"),
+    timeout_s: float = 90.0,
+) -> Flight:
+    out = tmp / name
+    out.mkdir(parents=True)
+    mission = out / "mission.toml"
+    mission.write_text(mission_text)
+    port = free_port()
+    plant = Proc(
+        "plant",
+        "--hil",
+        f"udpin:127.0.0.1:{port}",
+        "--mission",
+        str(mission),
+        "--mode",
+        "realtime",
+        "--log",
+        str(out / "plant.csv"),
+        "--summary-json",
+        str(out / "summary.json"),
+    )
+    vehicle = None
+    try:
+        plant.wait_line("waiting for the HIL peer", 60.0)
+        vehicle = Proc(
+            "vehicle",
+            "--hil",
+            f"udpout:127.0.0.1:{port}",
+            "--mission",
+            str(mission),
+            "--arm",
+            "--spin-us",
+            "0",
+            "--log",
+            str(out / "vehicle.csv"),
+            *vehicle_args,
+        )
+        plant.wait_line("plant: HIL peer (", 60.0)
+        if during is not None:
+            during(port, vehicle)
+        plant.popen.wait(timeout_s)
+    finally:
+        plant.stop()
+        if vehicle is not None:
+            vehicle.stop()
+    data = join_logs(out / "plant.csv", out / "vehicle.csv")
+    summary = json.loads((out / "summary.json").read_text())
+    return Flight(
+        Telemetry.from_rows(TELEMETRY_COLUMNS, data),
+        summary,
+        plant.text,
+        vehicle.text if vehicle else "",
+    )
+
+
+FLOOD_SCRIPT = r"""
+import os, socket, sys, time
+os.nice(19)  # the flood takes what the flight leaves: the flight is not starved of CPU
+host, port, rate, seconds = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
+payloads = [bytes.fromhex(h) for h in sys.argv[5:]] or [b"x" * 40]
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+s.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
+addr, n, burst = (host, port), 0, max(1, int(rate / 1000))
+start = time.perf_counter()
+end = start + seconds
+k = len(payloads)
+while True:
+    now = time.perf_counter()
+    if now >= end:
+        break
+    due = int((now - start) * rate) - n
+    for i in range(min(due, burst * 4)):
+        try:
+            s.sendto(payloads[(n + i) % k], addr)
+        except OSError:
+            pass
+    n += max(0, min(due, burst * 4))
+    if due <= 0:
+        time.sleep(0.0005)
+print(n, time.perf_counter() - start, flush=True)
+"""
+
+
+class Flood:
+    """A separate process, at the lowest CPU priority, sending ``payloads`` to
+    ``(host, port)`` at up to ``rate_hz`` for ``seconds``; ``result()`` is (datagrams handed
+    to the kernel, seconds it took)."""
+
+    def __init__(
+        self,
+        port: int,
+        rate_hz: float,
+        seconds: float,
+        payloads: list[bytes],
+        host: str = "127.0.0.1",
+    ):
+        self.popen = subprocess.Popen(
+            [
+                sys.executable,
+                "-c",
+                FLOOD_SCRIPT,
+                host,
+                str(port),
+                str(rate_hz),
+                str(seconds),
+                *(p.hex() for p in payloads),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+
+    def result(self, timeout_s: float = 60.0) -> tuple[int, float]:
+        out, _err = self.popen.communicate(timeout=timeout_s)
+        n, t = out.split()
+        return int(n), float(t)
+
+    def kill(self) -> None:
+        if self.popen.poll() is None:
+            self.popen.kill()
+            self.popen.wait(5)
