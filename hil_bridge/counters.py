@@ -102,9 +102,9 @@ _FIELDS = (
     "unsigned_rejects", "bad_signature_rejects", "replay_rejects",
     # lockstep, simulator side
     "ticks_sent", "replies", "stale_replies", "duplicate_replies", "missing_replies",
-    "late_replies",
+    "late_replies", "resent_ticks",
     # lockstep, vehicle side
-    "sensors_answered", "duplicate_sensor", "stale_sensor", "skipped_sensor",
+    "sensors_answered", "duplicate_sensor", "stale_sensor", "skipped_sensor", "repeated_answers",
 )  # fmt: skip
 
 
@@ -156,8 +156,10 @@ class LinkCountersSnapshot:
     ``stale_replies`` (not answering the current tick), ``duplicate_replies``,
     ``missing_replies`` (no answer in time: px4 policy held the last command; real time: the
     tick went unanswered), ``late_replies`` (real time: answered after the next tick was due),
+    ``resent_ticks`` (strict lockstep: a tick's frames sent again after no reply came),
     ``sensors_answered``, ``duplicate_sensor``, ``stale_sensor``, ``skipped_sensor`` (real
-    time: older frames passed over for the newest). Latency [µs]: round trip
+    time: older frames passed over for the newest), ``repeated_answers`` (a repeated sensor
+    frame answered again with the reply already computed). Latency [µs]: round trip
     from a sensor frame's send to the receipt of its answer.
     """
 
@@ -185,10 +187,12 @@ class LinkCountersSnapshot:
     duplicate_replies: int
     missing_replies: int
     late_replies: int
+    resent_ticks: int
     sensors_answered: int
     duplicate_sensor: int
     stale_sensor: int
     skipped_sensor: int
+    repeated_answers: int
     foreign_peer: int
     peer_connects: int
     peer_losses: int
@@ -228,8 +232,9 @@ class LinkCountersSnapshot:
                         "transport_drops")),
             ("peer", ("peer_connects", "peer_losses")),
             ("lockstep", ("ticks_sent", "replies", "stale_replies", "duplicate_replies",
-                          "missing_replies", "late_replies", "sensors_answered",
-                          "duplicate_sensor", "stale_sensor", "skipped_sensor")),
+                          "missing_replies", "late_replies", "resent_ticks",
+                          "sensors_answered", "duplicate_sensor", "stale_sensor",
+                          "skipped_sensor", "repeated_answers")),
         )  # fmt: skip
         for title, keys in groups:
             parts = [f"{k} {getattr(self, k)}" for k in keys if getattr(self, k)]

@@ -14,16 +14,20 @@ Simulator side (``SimulatorEnd``, the plant, clock master):
   an on-time answer carries the tick's time or later). Any other reply is counted
   (``stale_replies``) and never advances the clock; a second answer to the same tick is
   counted (``duplicate_replies``).
-* A missing reply: ``strict`` raises ``LockstepTimeout`` after ``reply_timeout_s`` naming
-  the tick and the link counters; ``px4`` waits ``hold_timeout_s`` (10 ms, as Gazebo) then
+* A missing reply: ``strict`` sends the tick's frames again every ``resend_s`` (the same
+  records; ``resent_ticks``), so a lost datagram costs time, never the flight, and raises
+  ``LockstepTimeout`` after ``reply_timeout_s`` naming the tick and the link counters;
+  ``px4`` waits ``hold_timeout_s`` (10 ms, as Gazebo) then
   holds the last command (``missing_replies``), so a slow autopilot cannot deadlock it.
 * A peer that leaves (a connection closed or reset) ends the wait at once: ``poll_reply``
   and ``wait_reply`` return None (``peer_lost``), with nothing held and nothing counted as
   missing (``px4`` still holds its last command first).
 
 Vehicle side (``ControllerEnd``): ``poll`` returns each distinct sensor ``time_usec`` once,
-in order; a repeated one is counted (``duplicate_sensor``), an older one too
-(``stale_sensor``), neither is returned. ``answer`` sends exactly one actuator frame per
+in order; a repeated one is counted (``duplicate_sensor``) and, when it repeats the frame
+last answered, answered again with the very reply sent (``repeated_answers``: the plant
+re-sent it because that reply was lost); an older one is counted (``stale_sensor``); neither
+is returned. ``answer`` sends exactly one actuator frame per
 sensor frame returned (a second answer, or one for another time, is a programming error and
 raises). Until sensor data flows it sends a HEARTBEAT every 0.5 s, as PX4 does, so a UDP
 server learns its address. A reset (``fields_updated`` bit 31) or a new peer starts the
@@ -75,6 +79,8 @@ class SimulatorEnd:
     policy : "strict" (our controller; a missing reply is an error) or "px4" (hold).
     reply_timeout_s : strict wait for a reply before ``LockstepTimeout`` [s].
     hold_timeout_s : px4 wait before holding the last command [s] (Gazebo: 10 ms).
+    resend_s : strict: send the current tick's frames again after this long without its
+        reply [s] (a lost datagram over UDP).
     """
 
     def __init__(
@@ -83,6 +89,7 @@ class SimulatorEnd:
         policy: str = "strict",
         reply_timeout_s: float = 2.0,
         hold_timeout_s: float = 0.01,
+        resend_s: float = 0.01,
     ):
         if policy not in POLICIES:
             raise ValueError(f"lockstep policy must be one of {POLICIES}, got {policy!r}")
@@ -90,6 +97,10 @@ class SimulatorEnd:
             raise ValueError(f"reply_timeout_s must be > 0, got {reply_timeout_s}")
         if not hold_timeout_s > 0:
             raise ValueError(f"hold_timeout_s must be > 0, got {hold_timeout_s}")
+        if not resend_s > 0:
+            raise ValueError(f"resend_s must be > 0, got {resend_s}")
+        self.resend_s = resend_s
+        self._last_sent: tuple[SensorFrame, Sequence[Any]] | None = None
         self.link = link
         self.policy = policy
         self.reply_timeout_s = reply_timeout_s
@@ -127,6 +138,7 @@ class SimulatorEnd:
             tlog = getattr(self.link, "tlog", None)
             if tlog is not None:
                 tlog.sim_time_us = t
+        self._last_sent = (sensor, extras)
         link = self.link
         enc = link.encoder
         if extras:
@@ -219,9 +231,13 @@ class SimulatorEnd:
         """The reply to the current tick, per policy (see the module docstring); None when
         the peer is lost."""
         waited = self.hold_timeout_s if self._lenient else self.reply_timeout_s
-        r = self.poll_reply(waited)
+        r = self.poll_reply(waited if self._lenient else min(waited, self.resend_s))
         if r is not None:
             return r
+        if not self._lenient:
+            r = self._resend_until(waited)
+            if r is not None:
+                return r
         if self._lenient and self.last_command is not None:
             self._c.missing_replies += 1
             return self.last_command
@@ -233,6 +249,24 @@ class SimulatorEnd:
             f"(time_usec {self.t_us}) within {waited} s"
             + (" and no earlier command to hold" if self._lenient else "")
         )
+
+    def _resend_until(self, timeout_s: float) -> ActuatorFrame | None:
+        """Strict: send the current tick's frames again every ``resend_s`` until its reply
+        comes, the peer is lost or ``timeout_s`` (counted from the first send) has passed."""
+        give_up = self._sent_ns + int(timeout_s * 1e9)
+        sent_ns = self._sent_ns
+        while not self.link.peer_lost and self._last_sent is not None:
+            left = (give_up - _perf_ns()) / 1e9
+            if left <= 0:
+                return None
+            self._c.resent_ticks += 1
+            sensor, extras = self._last_sent
+            self.send_tick(sensor, extras)
+            self._sent_ns = sent_ns  # the round trip counts from the first send
+            r = self.poll_reply(min(left, self.resend_s))
+            if r is not None:
+                return r
+        return None
 
     def _timeout(self, message: str) -> LockstepTimeout:
         """``LockstepTimeout`` at the current tick, the link counters appended."""
@@ -338,6 +372,9 @@ class ControllerEnd:
         self._gen = link.generation
         self.sensor_flowing = False
         self._c = link.counters
+        self._answered_t: int | None = None  # the last frame answered, and the reply sent
+        self._answer: ActuatorFrame | Any = None
+        self._answer_bytes: bytes | None = None
 
     def _hello_due(self) -> None:
         now = _perf_ns()
@@ -361,6 +398,8 @@ class ControllerEnd:
                 if last is not None and t <= last:
                     if t == last:
                         c.duplicate_sensor += 1
+                        if self.current is None and self._answered_t == t:
+                            self._answer_again()
                     else:
                         c.stale_sensor += 1
                     continue
@@ -472,6 +511,7 @@ class ControllerEnd:
 
     def _new_peer(self) -> None:
         self._gen = self.link.generation
+        self._answered_t = None
         self.last_t_us = None
         self._pending.clear()
         self.current = None
@@ -491,6 +531,20 @@ class ControllerEnd:
         self.current = None
         self._c.sensors_answered += 1
         link = self.link
+        self._answered_t, self._answer = cur.t_us, act
         if type(act) is ActuatorFrame:
-            return link.send_frame(link.encoder.actuator(act))
+            frame = link.encoder.actuator(act)
+            self._answer_bytes = frame if link.signing is None else None
+            return link.send_frame(frame)
+        self._answer_bytes = None
         return link.send(act)
+
+    def _answer_again(self) -> None:
+        """The plant sent the frame last answered again (that reply was lost): the same
+        reply again, the very bytes (signed: the same record, signed anew)."""
+        self._c.repeated_answers += 1
+        link = self.link
+        if self._answer_bytes is not None:
+            link.send_frame(self._answer_bytes)
+        else:
+            link.send(self._answer)

@@ -45,11 +45,15 @@ def test_10000_tick_lockstep_between_two_processes(server, client, tmp_path):
     assert report["answered"] == TICKS and report["gaps"] == 0
     assert report["first_t_us"] == DT_US and report["last_t_us"] == sim.t_us == TICKS * DT_US
     assert report["counters"]["stale_sensor"] == 0
-    # boot re-sent tick 0 until the reply; the re-sends that reached the vehicle were
-    # counted there as duplicates (those sent before it dialled in were dropped here)
+    # boot re-sent tick 0 until the reply, and a tick whose reply was slow (a busy host) was
+    # sent again: the re-sends that reached the vehicle were counted there as duplicates
+    # (those sent before it dialled in were dropped here) and answered again
     delivered_boot = sim.boot_frames_sent - snap.send_failures
-    assert report["counters"]["duplicate_sensor"] == delivered_boot - 1
-    assert snap.replies == TICKS and snap.stale_replies == 0 and snap.missing_replies == 0
+    repeated = report["counters"]["repeated_answers"]
+    assert report["counters"]["duplicate_sensor"] == delivered_boot - 1 + snap.resent_ticks
+    assert repeated <= report["counters"]["duplicate_sensor"]
+    assert snap.replies == TICKS and snap.missing_replies == 0
+    assert snap.stale_replies + snap.duplicate_replies == repeated
     assert snap.parse_errors == 0 and snap.latency_count == TICKS
     # the simulator's tlog holds every frame of the link, both directions
     log = mavutil.mavlink_connection(str(tmp_path / "sim.tlog"))
@@ -57,7 +61,7 @@ def test_10000_tick_lockstep_between_two_processes(server, client, tmp_path):
     while (m := log.recv_match()) is not None:
         types[m.get_type()] = types.get(m.get_type(), 0) + 1
     assert types.get("HIL_SENSOR") == snap.frames_out
-    assert types.get("HIL_ACTUATOR_CONTROLS") == TICKS
+    assert types.get("HIL_ACTUATOR_CONTROLS") == TICKS + repeated
     assert sum(types.values()) == snap.frames_in + snap.frames_out and "BAD_DATA" not in types
 
 
@@ -96,8 +100,9 @@ def test_tlog_of_a_sigkilled_process_is_readable_up_to_the_last_frame(tmp_path):
     # buffered 16 frames (8 ticks) are missing
     _frame_lengths(path)
     assert sensors == sorted(sensors) and replies == sorted(replies)
-    assert len(replies) >= n - 8 and replies[-1] >= (n - 8) * DT_US
-    assert replies == [(k + 1) * DT_US for k in range(len(replies))]
+    distinct = sorted(set(replies))  # a tick sent again (slow host) is answered again
+    assert len(distinct) >= n - 8 and distinct[-1] >= (n - 8) * DT_US
+    assert distinct == [(k + 1) * DT_US for k in range(len(distinct))]
 
 
 def _frame_lengths(path) -> list[int]:

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from hil_bridge.ticklog import write_csv
 from missions.attitude_arrays import angle_between_deg
 from missions.metrics import Telemetry
 from missions.telemetry import TELEMETRY_COLUMNS, join_logs
@@ -103,7 +104,11 @@ def fly(
     during: Callable[[int, Proc], Any] | None = None,
     vehicle_args: tuple[str, ...] = ("--api", "none"),
     timeout_s: float = 90.0,
+    mode: str = "realtime",
+    relay: Callable[[int], int] | None = None,
 ) -> Flight:
+    """One flight (see the module docstring); ``relay(plant_port) -> port`` puts something
+    between the vehicle and the plant (the vehicle dials the port it returns)."""
     out = tmp / name
     out.mkdir(parents=True)
     mission = out / "mission.toml"
@@ -116,7 +121,7 @@ def fly(
         "--mission",
         str(mission),
         "--mode",
-        "realtime",
+        mode,
         "--log",
         str(out / "plant.csv"),
         "--summary-json",
@@ -125,10 +130,11 @@ def fly(
     vehicle = None
     try:
         plant.wait_line("waiting for the HIL peer", 60.0)
+        vport = relay(port) if relay is not None else port
         vehicle = Proc(
             "vehicle",
             "--hil",
-            f"udpout:127.0.0.1:{port}",
+            f"udpout:127.0.0.1:{vport}",
             "--mission",
             str(mission),
             "--arm",
@@ -147,6 +153,7 @@ def fly(
         if vehicle is not None:
             vehicle.stop()
     data = join_logs(out / "plant.csv", out / "vehicle.csv")
+    write_csv(out / "telemetry.csv", TELEMETRY_COLUMNS, data)
     summary = json.loads((out / "summary.json").read_text())
     return Flight(
         Telemetry.from_rows(TELEMETRY_COLUMNS, data),
@@ -182,6 +189,91 @@ while True:
         time.sleep(0.0005)
 print(n, time.perf_counter() - start, flush=True)
 """
+
+
+class LossyRelay:
+    """A UDP relay (a thread) between a vehicle and a plant that drops, duplicates and
+    reorders datagrams, each direction on its own, with a seeded generator.
+
+    ``start(plant_port) -> port``: the vehicle sends to that port; the relay forwards to the
+    plant from its own socket. A datagram held for reordering goes out after the next one in
+    its direction (or after ``hold_s``). ``counts``: forwarded, dropped, duplicated,
+    reordered.
+    """
+
+    def __init__(
+        self, drop: float, duplicate: float, reorder: float, seed: int = 1, hold_s: float = 0.05
+    ):
+        self.p = (drop, duplicate, reorder)
+        self.rng = np.random.default_rng(seed)
+        self.hold_s = hold_s
+        self.counts = {"forwarded": 0, "dropped": 0, "duplicated": 0, "reordered": 0}
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def start(self, plant_port: int) -> int:
+        self.front = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.front.bind(("127.0.0.1", 0))
+        self.back = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.back.connect(("127.0.0.1", plant_port))
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        return self.front.getsockname()[1]
+
+    def _run(self) -> None:
+        import select
+
+        vehicle = None
+        held: dict[str, tuple[bytes, float]] = {}
+        drop, dup, reorder = self.p
+        while not self._stop.is_set():
+            r, _, _ = select.select((self.front, self.back), (), (), 0.005)
+            now = time.monotonic()
+            for way, (data, t) in list(held.items()):
+                if now - t > self.hold_s:
+                    self._send(way, data, vehicle)
+                    del held[way]
+            for sock in r:
+                try:
+                    data, addr = sock.recvfrom(65535)
+                except OSError:
+                    continue
+                way = "up" if sock is self.front else "down"
+                if way == "up":
+                    vehicle = addr
+                if vehicle is None:
+                    continue
+                x = self.rng.random()
+                if x < drop:
+                    self.counts["dropped"] += 1
+                    continue
+                if x < drop + reorder and way not in held:
+                    self.counts["reordered"] += 1
+                    held[way] = (data, now)
+                    continue
+                self._send(way, data, vehicle)
+                if x < drop + reorder + dup:
+                    self.counts["duplicated"] += 1
+                    self._send(way, data, vehicle)
+                if way in held:
+                    self._send(way, held.pop(way)[0], vehicle)
+
+    def _send(self, way: str, data: bytes, vehicle) -> None:
+        self.counts["forwarded"] += 1
+        try:
+            if way == "up":
+                self.back.send(data)
+            else:
+                self.front.sendto(data, vehicle)
+        except OSError:
+            pass
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(5.0)
+            self.front.close()
+            self.back.close()
 
 
 class Flood:
