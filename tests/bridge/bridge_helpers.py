@@ -5,11 +5,21 @@ from __future__ import annotations
 import contextlib
 import json
 import subprocess
+import time
 
 from hil_bridge.peer import peer_process as _peer_process
 from hil_bridge.records import ActuatorFrame, GpsFrame, GroundTruthFrame, SensorFrame
 
 CONTROLS = (0.25, 0.5, 0.75, 1.0) + (0.0,) * 12
+
+
+def recv_until(link, n: int, timeout_s: float = 2.0) -> list:
+    """At least ``n`` items from ``link`` (a ``MavLink``), or what came within ``timeout_s``."""
+    out: list = []
+    deadline = time.monotonic() + timeout_s
+    while len(out) < n and time.monotonic() < deadline:
+        out.extend(link.recv(0.05))
+    return out
 
 
 def sensor(t_us: int = 1000, **kw) -> SensorFrame:

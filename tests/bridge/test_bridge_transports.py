@@ -11,7 +11,7 @@ import socket
 import time
 
 import pytest
-from bridge_helpers import actuator, gps, sensor, truth
+from bridge_helpers import actuator, gps, recv_until, sensor, truth
 
 from hil_bridge import MavLink, memory_pair, open_transport, parse_url, pty_pair
 from hil_bridge.codec import Encoder, decode_hil
@@ -21,26 +21,18 @@ from hil_bridge.transport import ACCEPTED_FORMS
 WAIT_S = 2.0
 
 
-def _recv_until(link: MavLink, n: int, timeout_s: float = WAIT_S) -> list:
-    out: list = []
-    deadline = time.monotonic() + timeout_s
-    while len(out) < n and time.monotonic() < deadline:
-        out.extend(link.recv(0.05))
-    return out
-
-
 def _round_trip(sim: MavLink, veh: MavLink) -> None:
     s0, v0 = sim.counters.snapshot(), veh.counters.snapshot()
     s, g, t = sensor(1000), gps(1000), truth(1000)
     assert sim.send_many((g, t, s))
-    got = _recv_until(veh, 3)
+    got = recv_until(veh, 3)
     assert [type(x) for x in got] == [GpsFrame, GroundTruthFrame, SensorFrame]
     assert got[2] == decode_hil(Encoder(1, 200).sensor(s))  # the record, float32-rounded
     assert got[0].lat_deg == pytest.approx(g.lat_deg, abs=1e-7)
     assert got[1].q_NB == pytest.approx(t.q_NB, rel=1e-7)
     a = actuator(1000)
     assert veh.send(a)
-    back = _recv_until(sim, 1)
+    back = recv_until(sim, 1)
     assert back == [ActuatorFrame(1000, a.controls, 129, 1)]
     s1, v1 = sim.counters.snapshot(), veh.counters.snapshot()
     assert (s1.frames_out - s0.frames_out, v1.frames_in - v0.frames_in) == (3, 3)
@@ -70,7 +62,7 @@ def test_udp_round_trip():
         assert not sim.send(sensor(1))
         assert sim.counters.snapshot().send_failures == 1
         veh.send(actuator(0))  # the client speaks first: the server learns its address
-        assert _recv_until(sim, 1)[0].t_us == 0
+        assert recv_until(sim, 1)[0].t_us == 0
         _round_trip(sim, veh)
     finally:
         sim.close()
@@ -86,11 +78,11 @@ def test_udp_server_drops_datagrams_from_a_second_address():
     c2 = MavLink(open_transport(f"udpout:127.0.0.1:{port}"), 1, 1)
     try:
         c1.send(actuator(1))
-        assert [x.t_us for x in _recv_until(sim, 1)] == [1]
+        assert [x.t_us for x in recv_until(sim, 1)] == [1]
         # WHEN another address sends THEN nothing of it gets through and it is counted
         c2.send(actuator(2))
         c1.send(actuator(3))
-        assert [x.t_us for x in _recv_until(sim, 1)] == [3]
+        assert [x.t_us for x in recv_until(sim, 1)] == [3]
         assert sim.counters.snapshot().foreign_peer == 1
     finally:
         for link in (sim, c1, c2):
@@ -137,10 +129,10 @@ def test_tcp_round_trip_then_peer_loss_then_second_peer():
         try:
             assert srv.wait_for_peer(WAIT_S)
             veh2.send(actuator(5))
-            got = _recv_until(sim, 1)
+            got = recv_until(sim, 1)
             assert [x.t_us for x in got] == [5] and sim.peer_system_id == 2
             assert sim.send(sensor(6))
-            assert [x.t_us for x in _recv_until(veh2, 1)] == [6]
+            assert [x.t_us for x in recv_until(veh2, 1)] == [6]
             assert sim.counters.snapshot().peer_connects == 2
         finally:
             veh2.close()
@@ -160,7 +152,7 @@ def test_tcp_server_refuses_a_second_client_while_serving_one():
         intruder.sendall(v1.encoder.encode(actuator(99)))
         v1.send(actuator(1))
         # THEN only the served client's frame arrives and the intruder is closed and counted
-        assert [x.t_us for x in _recv_until(sim, 1)] == [1]
+        assert [x.t_us for x in recv_until(sim, 1)] == [1]
         intruder.settimeout(WAIT_S)
         try:
             closed = intruder.recv(10) == b""
@@ -216,7 +208,7 @@ def test_serial_stream_split_in_small_chunks_is_reassembled():
         for i in range(len(data)):
             master.send(data[i : i + 1])
         # THEN both frames arrive whole
-        assert [x.t_us for x in _recv_until(plant, 2)] == [11, 12]
+        assert [x.t_us for x in recv_until(plant, 2)] == [11, 12]
     finally:
         plant.close()
         veh.close()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import socket
 import time
 
-from bridge_helpers import actuator, sensor
+from bridge_helpers import actuator, recv_until, sensor
 
 from hil_bridge import MavLink, open_transport
 from hil_bridge.codec import Encoder
@@ -23,14 +23,6 @@ def _stranger() -> socket.socket:
     return socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
 
 
-def _recv_until(link: MavLink, n: int, timeout_s: float = WAIT_S) -> list:
-    out: list = []
-    deadline = time.monotonic() + timeout_s
-    while len(out) < n and time.monotonic() < deadline:
-        out.extend(link.recv(0.05))
-    return out
-
-
 def test_a_stray_datagram_before_the_vehicle_does_not_become_the_peer():
     # GIVEN a plant's UDP server, no peer yet
     srv, plant = _server()
@@ -44,7 +36,7 @@ def test_a_stray_datagram_before_the_vehicle_does_not_become_the_peer():
         assert plant.recv(0.2) == [] and srv.peer is None
         # THEN it is refused and counted; the vehicle's first HIL frame makes it the peer
         assert vehicle.send(actuator(0))
-        assert [a.t_us for a in _recv_until(plant, 1)] == [0]
+        assert [a.t_us for a in recv_until(plant, 1)] == [0]
         assert srv.peer == vehicle.transport.local_address
         assert srv.foreign_peer == 2 and srv.peer_connects == 1
     finally:
@@ -67,7 +59,7 @@ def test_once_the_peer_is_known_the_kernel_keeps_strangers_away_and_they_are_cou
     flood = _stranger()
     try:
         vehicle.send(actuator(0))
-        assert len(_recv_until(plant, 1)) == 1
+        assert len(recv_until(plant, 1)) == 1
         # WHEN a stranger sends 20,000 datagrams (valid HIL frames among them)
         frame = Encoder(1, 1).actuator(actuator(5))
         for k in range(20_000):
@@ -78,10 +70,10 @@ def test_once_the_peer_is_known_the_kernel_keeps_strangers_away_and_they_are_cou
         assert time.perf_counter() - t0 < 0.05
         # AND the vehicle's next frame is the next thing read; every stranger is counted
         vehicle.send(actuator(1))
-        assert [a.t_us for a in _recv_until(plant, 1)] == [1]
+        assert [a.t_us for a in recv_until(plant, 1)] == [1]
         assert srv.foreign_peer == 20_000
         assert srv.peer == vehicle.transport.local_address and srv.peer_connects == 1
-        assert plant.send(sensor(2000)) and len(_recv_until(vehicle, 1)) == 1
+        assert plant.send(sensor(2000)) and len(recv_until(vehicle, 1)) == 1
     finally:
         flood.close()
         plant.close()
@@ -96,19 +88,19 @@ def test_a_restarted_vehicle_becomes_the_peer_after_the_silence_but_garbage_does
     v2 = MavLink(open_transport(f"udpout:127.0.0.1:{port}"), 1, 1)
     try:
         v1.send(actuator(0))
-        assert len(_recv_until(plant, 1)) == 1
+        assert len(recv_until(plant, 1)) == 1
         v2.send(actuator(1))  # while vehicle 1 is not silent: refused
-        assert _recv_until(plant, 1, 0.05) == []
+        assert recv_until(plant, 1, 0.05) == []
         time.sleep(0.15)
         # WHEN vehicle 1 has been silent 0.15 s and garbage comes from vehicle 2's address
         v2.transport.send(b"not mavlink at all")
-        assert _recv_until(plant, 1, 0.1) == [] and srv.peer == v1.transport.local_address
+        assert recv_until(plant, 1, 0.1) == [] and srv.peer == v1.transport.local_address
         # THEN only its valid HIL frame makes vehicle 2 the peer (a new generation)
         v2.send(actuator(2))
-        assert [a.t_us for a in _recv_until(plant, 1)] == [2]
+        assert [a.t_us for a in recv_until(plant, 1)] == [2]
         assert srv.peer == v2.transport.local_address
         assert srv.peer_losses == 1 and srv.peer_connects == 2 and plant.generation == 2
-        assert plant.send(sensor(3000)) and len(_recv_until(v2, 1)) == 1
+        assert plant.send(sensor(3000)) and len(recv_until(v2, 1)) == 1
         assert srv.foreign_peer == 2
     finally:
         for link in (plant, v1, v2):

@@ -13,12 +13,18 @@ mode = "lockstep"
 link = "udp"
 
 [[event]]
-t_s = 0.5
-action = "roll_pulses"
-amplitude_deg = 15.0
-width_s = 0.3
-count = 2
-gap_s = 0.4
+t_s = 0.4
+action = "attitude"
+roll_deg = 12.0
+pitch_deg = -6.0
+yaw_deg = 0.0
+
+[[event]]
+t_s = 1.2
+action = "attitude"
+roll_deg = 0.0
+pitch_deg = 0.0
+yaw_deg = 0.0
 """
 
 
