@@ -1,4 +1,5 @@
-"""Controller events of a mission, and their encoding as MAVLink mission items.
+"""Controller events of a mission, their allowed values, and their encoding as MAVLink mission
+items.
 
 Controller events run on the vehicle's own sequencer at an exact tick of simulation time, so
 a lockstep mission is deterministic whatever the machine's speed. ``t_us`` is mission time:
@@ -16,7 +17,9 @@ parameters carry the event's values in the units named below.
 | HeightStep       | USER_4 (31013) | height [m], -, -, -                           | -           |
 
 Angles travel in degrees (as in mission files) and are held in radians here; durations travel
-in seconds as float32 and are rounded to whole microseconds on decoding.
+in seconds as float32 and are rounded to whole microseconds on decoding. ``LIMITS`` is the one
+schema of their values: the mission file checks a file against it, ``decode_event`` every
+mission item (so a ground station cannot upload what a mission file may not hold).
 """
 
 from __future__ import annotations
@@ -34,7 +37,62 @@ INT32_MAX = 2**31 - 1
 
 
 class EventError(ValueError):
-    """A mission item that is not a valid controller event."""
+    """A mission item that is not a valid controller event; ``field``: the item field at
+    fault (1..4: param1..param4, 5: x, 7: z; None: not one field)."""
+
+    def __init__(self, message: str, field: int | None = None):
+        super().__init__(message)
+        self.field = field
+
+
+@dataclass(frozen=True)
+class Limit:
+    """The allowed range of one event value, in the units of the mission file and of the
+    mission item: [lo, hi], or (lo, hi] when ``lo_open``."""
+
+    lo: float
+    hi: float
+    lo_open: bool = False
+
+    def holds(self, v: float) -> bool:
+        """Within the range, to float32 precision (mission items carry float32)."""
+        slack = 1e-6 * max(1.0, abs(self.lo), abs(self.hi))
+        above = v > self.lo - slack if not self.lo_open else v > self.lo
+        return above and v <= self.hi + slack
+
+    def text(self) -> str:
+        return f"{'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}]"
+
+
+# The one schema of controller event values: the mission file checks them on load, the
+# vehicle checks every mission item against the same ranges (whoever uploaded it).
+LIMITS: dict[str, Limit] = {
+    "height_m": Limit(0.2, 100.0),
+    "roll_deg": Limit(-180.0, 180.0),
+    "pitch_deg": Limit(-90.0, 90.0),
+    "yaw_deg": Limit(-180.0, 180.0),
+    "amplitude_deg": Limit(0.0, 90.0, lo_open=True),
+    "width_s": Limit(0.0, 60.0, lo_open=True),
+    "count": Limit(1, 1000),
+    "gap_s": Limit(0.0, 60.0),
+}
+# Which field of the mission item carries each value (1..4: param1..param4).
+ITEM_FIELDS: dict[int, dict[str, int]] = {
+    MAV_CMD_USER_1: {"roll_deg": 1, "pitch_deg": 2, "yaw_deg": 3},
+    MAV_CMD_USER_2: {"amplitude_deg": 1, "width_s": 2, "count": 3, "gap_s": 4},
+    MAV_CMD_USER_4: {"height_m": 1},
+}
+
+
+def _check_limits(cmd: int, x: int, params: tuple[float, float, float, float]) -> None:
+    for name, k in ITEM_FIELDS.get(cmd, {}).items():
+        v, lim = params[k - 1], LIMITS[name]
+        if not lim.holds(v):
+            raise EventError(
+                f"mission item {cmd} at {x} µs: {name} (param{k}) = {v:g} outside the "
+                f"allowed range {lim.text()}",
+                field=k,
+            )
 
 
 @dataclass(frozen=True)
@@ -142,7 +200,8 @@ def decode_event(item: MissionItemFields) -> ControllerEvent:
     if any(math.isnan(v) or math.isinf(v) for v in values if v is not None):
         raise EventError(f"mission item {cmd}: non-finite parameter in {values}")
     if x < 0:
-        raise EventError(f"mission item {cmd}: negative time {x} µs")
+        raise EventError(f"mission item {cmd}: negative time {x} µs", field=5)
+    _check_limits(cmd, x, (p1, p2, p3, p4))
     if cmd == MAV_CMD_USER_1:
         return AttitudeStep(x, math.radians(p1), math.radians(p2), math.radians(p3))
     if cmd == MAV_CMD_USER_2:

@@ -127,7 +127,8 @@ def check_item(
             MissionItemFields(command, clean[0], clean[1], clean[2], clean[3], t_us, 0, clean[4])
         )
     except EventError as exc:
-        raise ItemError(mav.MAV_MISSION_INVALID, f"item {seq}: {exc}") from None
+        code = _INVALID_PARAM.get(exc.field, mav.MAV_MISSION_INVALID)
+        raise ItemError(code, f"item {seq}: {exc}") from None
 
 
 def _field(k: int) -> str:

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from controller.events import (
+    LIMITS,
     AdaptationSwitch,
     AttitudeStep,
     ControllerEvent,
@@ -375,20 +376,21 @@ def _event(raw: Mapping[str, Any], i: int, source: str, duration_s: float, last_
     t_us = int(round(t_s * 1e6))
     full: dict[str, Any] = {"t_s": t_s, "action": action}
     if action == "height":
-        h = ctx.number(raw, "height_m", lo=0.2, hi=100.0)
+        h = ctx.number(raw, "height_m", **_limit("height_m"))
         full["height_m"] = h
         return HeightStep(t_us, h), full
     if action == "attitude":
-        r = ctx.number(raw, "roll_deg", default=0.0, lo=-180.0, hi=180.0)
-        p = ctx.number(raw, "pitch_deg", default=0.0, lo=-90.0, hi=90.0)
-        y = ctx.number(raw, "yaw_deg", default=0.0, lo=-180.0, hi=180.0)
+        r = ctx.number(raw, "roll_deg", default=0.0, **_limit("roll_deg"))
+        p = ctx.number(raw, "pitch_deg", default=0.0, **_limit("pitch_deg"))
+        y = ctx.number(raw, "yaw_deg", default=0.0, **_limit("yaw_deg"))
         full.update(roll_deg=r, pitch_deg=p, yaw_deg=y)
         return AttitudeStep(t_us, math.radians(r), math.radians(p), math.radians(y)), full
     if action == "roll_pulses":
-        a = ctx.number(raw, "amplitude_deg", lo=0.0, hi=90.0, lo_open=True)
-        w = ctx.number(raw, "width_s", lo=0.0, hi=60.0, lo_open=True)
-        n = ctx.integer(raw, "count", default=1, lo=1, hi=1000)
-        g = ctx.number(raw, "gap_s", default=0.0, lo=0.0, hi=60.0)
+        a = ctx.number(raw, "amplitude_deg", **_limit("amplitude_deg"))
+        w = ctx.number(raw, "width_s", **_limit("width_s"))
+        n = ctx.integer(raw, "count", default=1, lo=int(LIMITS["count"].lo),
+                        hi=int(LIMITS["count"].hi))
+        g = ctx.number(raw, "gap_s", default=0.0, **_limit("gap_s"))
         alt = ctx.boolean(raw, "alternate", default=True)
         end = t_s + n * w + (n - 1) * g
         if end > duration_s + 1e-9:
@@ -443,6 +445,12 @@ _F32 = struct.Struct("<f")
 def _f32(v: float) -> float:
     """``v`` as a float32 carries it (PARAM_SET values, MISSION_ITEM_INT params and z)."""
     return _F32.unpack(_F32.pack(v))[0]
+
+
+def _limit(name: str) -> dict[str, Any]:
+    """``_Ctx.number``'s range of a controller event value (``controller.events.LIMITS``)."""
+    lim = LIMITS[name]
+    return {"lo": lim.lo, "hi": lim.hi, "lo_open": lim.lo_open}
 
 
 def _through_the_wire(event: ControllerEvent) -> ControllerEvent:

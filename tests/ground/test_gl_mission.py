@@ -260,3 +260,23 @@ def test_an_empty_upload_clears_the_mission(rig):
     out = rig.exchange(mav.MAVLink_mission_count_message(1, 1, 0, 0))
     # THEN the mission is cleared and the upload ACCEPTED
     assert mission_acks(out) == [mav.MAV_MISSION_ACCEPTED] and rig.vehicle.events == []
+
+
+def test_items_beyond_the_mission_files_ranges_are_refused_naming_the_parameter(rig):
+    # GIVEN items a mission file would refuse (controller.events.LIMITS, the one schema):
+    # a 1e30° roll-pulse amplitude, a 720° roll step, a 1e6 m height step
+    cases = [
+        ((31011, 1e30, 0.35, 2.0, 1.0, 1000, 0, 1.0), mav.MAV_MISSION_INVALID_PARAM1),
+        ((31010, 720.0, 0.0, 0.0, 0.0, 1000, 0, 0.0), mav.MAV_MISSION_INVALID_PARAM1),
+        ((31013, 1e6, 0.0, 0.0, 0.0, 1000, 0, 0.0), mav.MAV_MISSION_INVALID_PARAM1),
+        ((31011, 20.0, 120.0, 2.0, 1.0, 1000, 0, 1.0), mav.MAV_MISSION_INVALID_PARAM2),
+    ]
+    for fields, code in cases:
+        out = upload(rig, [item(0, fields=fields)])
+        # THEN each upload is refused with the field's code, and a STATUSTEXT names the range
+        assert mission_acks(out) == [code], fields
+        texts = "".join(m.text for m in out if m.get_type() == "STATUSTEXT")
+        assert "outside the allowed range" in texts, texts
+    # AND the largest values a mission file allows are accepted
+    ok = (31011, 90.0, 60.0, 1000.0, 60.0, 1000, 0, 1.0)
+    assert mission_acks(upload(rig, [item(0, fields=ok)])) == [mav.MAV_MISSION_ACCEPTED]

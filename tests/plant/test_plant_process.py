@@ -142,7 +142,10 @@ def test_strict_policy_stops_naming_the_tick_when_no_reply_comes(plant_process):
     text = _finish(p, lines)
     assert p.returncode == 1, text
     assert "no HIL_ACTUATOR_CONTROLS answering tick 5" in text
-    assert len(seen.sensors) == 6
+    # AND until then it sent tick 5 again and again (a lost datagram would have been made
+    # good), the same time_usec every time
+    times = [m.time_usec for m in seen.sensors]
+    assert len(set(times)) == 6 and len(times) > 6 and set(times[6:]) == {times[5]}
 
 
 @pytest.mark.parametrize("policy", ["px4", "strict"])
