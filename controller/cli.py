@@ -9,7 +9,9 @@ UDP 14560). Disarmed until armed: ``--arm`` arms at start (it flies from its fir
 frame), otherwise a ground station arms it over ``--api``. ``--mission`` feeds the
 mission's controller events to the onboard sequencer and takes its design model, parameters,
 estimator, geometry and rate; explicit flags win over the mission's values. Runs until
-SIGINT/SIGTERM (or ``--max-wall-s``); exit status 0 on a clean stop.
+SIGINT/SIGTERM (or ``--max-wall-s``), writing its logs and summary; the last line is the
+flight's verdict (``missions.verdict``): exit status 0 on a clean stop with the HIL link never
+lost in flight, 1 otherwise.
 """
 
 from __future__ import annotations
@@ -138,14 +140,19 @@ def main(args: argparse.Namespace) -> int:
         counters = vehicle.link.counters.snapshot() if vehicle.link is not None else None
         if counters is not None:
             vehicle.say(counters.format(args.hil))
+        ground = vehicle.ground.counters if vehicle.ground is not None else None
+    verdict = vehicle.verdict()
     if args.summary_json:  # after the close: the tick log has been written
-        _write_summary(args.summary_json, vehicle, counters)
-    return rc
+        _write_summary(args.summary_json, vehicle, counters, ground, verdict)
+    vehicle.say(f"flight {verdict.line()}")
+    return rc if rc or verdict.ok else 1
 
 
-def _write_summary(path: str, vehicle, counters) -> None:
-    """``--summary-json``: ticks, link losses, bad frames, HIL link counters and the peak
-    resident memory of this process (``hil_bridge.peak_rss``); NaN becomes null."""
+def _write_summary(path: str, vehicle, counters, ground=None, verdict=None) -> None:
+    """``--summary-json``: ticks, link losses, bad frames, HIL link counters, the ground
+    link's counters, the verdict (``Vehicle.verdict``) and the peak resident memory of this
+    process (``hil_bridge.peak_rss``); NaN becomes null."""
+    import dataclasses
     import json
     import math
 
@@ -155,6 +162,8 @@ def _write_summary(path: str, vehicle, counters) -> None:
     doc = {"ticks": c["ticks"], "links_lost": vehicle.links_lost,
            "bad_sensor_frames": c["bad_sensor_frames"],
            "counters": counters.as_dict() if counters is not None else None,
+           "ground": dataclasses.asdict(ground) if ground is not None else None,
+           "verdict": verdict.as_dict() if verdict is not None else None,
            "peak_rss_mb": peak_rss_mb()}
 
     def clean(value):

@@ -74,7 +74,9 @@ class GroundLinkCounters:
     params_*: PARAM_VALUEs sent, sets accepted / refused, requests for unknown names.
     mission_*: uploads started, items received, refused or abandoned transfers, repeated
     items. setpoints*: SET_ATTITUDE_TARGET accepted / refused; offboard_losses: switches to
-    HOLD. statustexts: STATUSTEXT messages sent. ground_peers: peers heard in the last 5 s.
+    HOLD. statustexts: STATUSTEXT messages sent. warnings_suppressed: refusals not reported
+    again (one STATUSTEXT and log line per cause per ``WARN_INTERVAL_S``; each is still
+    counted in its own counter). ground_peers: peers heard in the last 5 s.
     """
 
     frames_in: int = 0
@@ -102,6 +104,7 @@ class GroundLinkCounters:
     setpoints_rejected: int = 0
     offboard_losses: int = 0
     statustexts: int = 0
+    warnings_suppressed: int = 0
     ground_peers: int = 0
 
 
@@ -142,7 +145,9 @@ def _tlog_path(path: str | None, i: int) -> str | None:
     return f"{stem}-{i}.{ext}" if dot else f"{path}-{i}"
 
 
-MAX_READS_PER_SERVICE = 64  # datagrams read per link and call: a flood cannot stall the loop
+MAX_READS_PER_SERVICE = 8  # datagrams read per link and loop turn: a flood cannot stall the
+# HIL link (8 a turn at 1 kHz is 8,000 a second a link; the rest waits, or the kernel drops it)
+WARN_INTERVAL_S = 1.0  # a refusal of one cause is reported (STATUSTEXT, log) once per this
 
 
 def _link_counts(link: MavLink) -> dict[str, int]:
@@ -363,6 +368,7 @@ class GroundLink:
         self._peers: dict[tuple[int, int, int], float] = {}
         self._now_s = 0.0
         self._statustext_id = 0
+        self._warned: dict[str, float] = {}  # cause -> when last reported
         self._cpu_prev: tuple[float, float] | None = None
         self._hold_retry_s = -_INF  # after a refused HOLD, when to try again
         self._dispatch = {
@@ -577,7 +583,7 @@ class GroundLink:
         except ValueError as exc:
             self.c.setpoints_rejected += 1
             if self.offboard.may_complain(now_s):
-                self.warn(f"SET_ATTITUDE_TARGET refused: {exc}")
+                self.warn(f"SET_ATTITUDE_TARGET refused: {exc}", cause="setpoint")
             return
         self.c.setpoints += 1
         self.offboard.accept(now_s)
@@ -604,8 +610,18 @@ class GroundLink:
         for link in self._links:
             _send(link, msg)
 
-    def warn(self, text: str) -> None:
-        """STATUSTEXT (WARNING) of an internal message, cut to the longest text allowed."""
+    def warn(self, text: str, cause: str | None = None) -> None:
+        """STATUSTEXT (WARNING) of an internal message, cut to the longest text allowed.
+        cause : a refusal's kind (e.g. "command 400"): reported at most once per
+        ``WARN_INTERVAL_S``, the others counted in ``warnings_suppressed``."""
+        if cause is not None:
+            last = self._warned.get(cause)
+            if last is not None and self._now_s - last < WARN_INTERVAL_S:
+                self.c.warnings_suppressed += 1
+                return
+            if len(self._warned) > 256:
+                self._warned.clear()
+            self._warned[cause] = self._now_s
         limit = STATUSTEXT_CHUNK * STATUSTEXT_MAX_CHUNKS
         data = text.encode("utf-8")
         if len(data) > limit:

@@ -119,7 +119,7 @@ class CommandHandler:
             gl.c.commands_unsupported += 1
         elif result != ACCEPTED:
             gl.c.commands_refused += 1
-            gl.warn(f"command {cmd.command} refused: {reason}")
+            gl.warn(f"command {cmd.command} refused: {reason}", cause=f"command {cmd.command}")
         self._ack(cmd, result)
         if after is not None:
             after()

@@ -132,7 +132,7 @@ class ParamProtocol:
         name = _name(msg.param_id)
         if name not in table:
             gl.c.params_unknown += 1
-            gl.warn(f"PARAM_SET {name!r}: no such parameter")
+            gl.warn(f"PARAM_SET {name!r}: no such parameter", cause="param unknown")
             return
         index = table.index(name)
         spec = table.spec_at(index)
@@ -144,7 +144,7 @@ class ParamProtocol:
             table.set(spec.name, value)
         except ParamError as exc:
             gl.c.params_rejected += 1
-            gl.warn(f"PARAM_SET refused: {exc}")
+            gl.warn(f"PARAM_SET refused: {exc}", cause="param refused")
             gl.send_to(link, self._value_msg(index))  # the old value: the set did not happen
             gl.c.params_sent += 1
             return

@@ -143,6 +143,7 @@ class Vehicle:
             self.core.arm()
         self.hil_url = hil_url
         self.links_lost = 0
+        self.first_loss_in_flight_s: float | None = None
         self._last_sensor_wall: float | None = None
         self._truth_requested_wall = -1e9
 
@@ -259,7 +260,22 @@ class Vehicle:
                    *(_NAN,) * 4, c[0], c[1], c[2], c[3], armed, *(_NAN,) * 7)
         self.truth_log.append(row)
 
+    def verdict(self):
+        """The ``missions.verdict.FlightVerdict`` of what this vehicle saw: link lost (no
+        HIL_SENSOR for ``link_timeout_s`` once flying), else ok (the truth is the plant's)."""
+        from missions.verdict import LINK_LOST, OK, FlightVerdict
+
+        if self.first_loss_in_flight_s is not None:
+            return FlightVerdict(
+                LINK_LOST, f"no HIL_SENSOR for {self.link_timeout_s:g} s "
+                f"({self.links_lost} time{'s' if self.links_lost > 1 else ''})",
+                self.first_loss_in_flight_s)
+        return FlightVerdict(OK)
+
     def _link_lost(self, now: float) -> None:
+        core = self.core
+        if core.t_start_us is not None and self.first_loss_in_flight_s is None:
+            self.first_loss_in_flight_s = (core.t_us - core.t_start_us) * 1e-6
         self.links_lost += 1
         self._last_sensor_wall = None
         if self.core.armed:

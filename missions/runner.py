@@ -40,6 +40,7 @@ SERIAL_BAUD = 2_000_000  # 1 kHz HIL needs > 1.03 Mbaud (the armed actuator fram
 PLANT_BOOT_TIMEOUT_S = 60.0
 _PLANT_PROGRESS = ("plant: mission t", "plant: waiting")  # the plant's progress lines
 _WATCH_S = 0.1  # how often the runner looks at its processes during a flight
+PLANT_ABSENT_S = 2.0  # --plant URL: the vehicle must get sensor data within this
 
 
 class RunError(RuntimeError):
@@ -441,6 +442,8 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                     str(out / "vehicle.csv"),
                     "--api-tlog",
                     str(out / "ground.tlog"),
+                    "--summary-json",
+                    str(out / "vehicle_summary.json"),
                 ]
                 if options.gcs_url:
                     argv += ["--api", options.gcs_url]
@@ -452,8 +455,6 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                         str(out / "flight.tlog"),
                         "--duration-s",
                         str(mission.duration_s),
-                        "--summary-json",
-                        str(out / "vehicle_summary.json"),
                     ]
                 if options.vehicle_program == "firmware":  # the C firmware instead
                     argv = _firmware_argv(mission, options, vehicle_hil, api_port, out)
@@ -616,6 +617,16 @@ def _follow_external_plant(
         f"run: {mission.name}: flying the plant at {options.plant_url} for "
         f"{mission.duration_s} s of mission time",
     )
+    absent = time.monotonic() + PLANT_ABSENT_S
+    while not any("sensor data flowing" in line for line in vehicle.lines):
+        if vehicle.popen.poll() is not None:
+            break
+        if time.monotonic() > absent:
+            raise RunError(
+                f"{mission.name}: no plant at {options.plant_url}: the vehicle got no "
+                f"HIL_SENSOR within {PLANT_ABSENT_S:g} s\n{_tail(vehicle)}"
+            )
+        time.sleep(_WATCH_S / 2)
     try:
         rc = vehicle.popen.wait(timeout_s)
     except subprocess.TimeoutExpired:
@@ -668,6 +679,10 @@ def _outputs(
         tel, link=LinkHealth.from_plant_summary(extra.get("plant_end")), aborted=aborted
     )
     extra = dict(extra, run_wall_s=wall_s, rows=tel.n)
+    vehicle = _read_json(out / "vehicle_summary.json")
+    if vehicle is not None:  # our vehicle's side of the links: HIL counters, ground link
+        extra["link_counters"] = {**extra.get("link_counters", {}), "vehicle": vehicle["counters"]}
+        extra["ground_link_counters"] = vehicle.get("ground")
     metrics = compute_metrics(tel, mission, extra=extra)
     metrics = {"status": verdict.status, "verdict": verdict.as_dict(), **metrics}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")

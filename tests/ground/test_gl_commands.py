@@ -199,3 +199,21 @@ def test_requests_are_answered_again_when_repeated(rig_factory):
     out = rig.exchange(command_long(512, 148.0)) + rig.exchange(command_long(512, 148.0))
     # THEN the message is sent twice (a query has no effect to protect)
     assert len(rig.gcs.of_type("AUTOPILOT_VERSION", out)) == 2
+
+
+def test_refusals_are_reported_once_a_second_per_cause_and_all_counted(rig):
+    # GIVEN 40 refused ARM_DISARMs (param1 not 0/1, each different: no duplicate) in 0.2 s
+    out = []
+    for k in range(40):
+        rig.gcs.send(command_long(400, 2.0 + k))
+        out += rig.run(0.005)
+    # THEN each is ACKed DENIED and counted, but one STATUSTEXT says so, the rest counted
+    assert acks(out, 400) == [DENIED] * 40
+    assert len([t for t in rig.gcs.statustexts(out) if "command 400 refused" in t]) == 1
+    c = rig.gl.counters
+    assert c.commands_refused == 40 and c.warnings_suppressed == 39
+    # AND another cause is reported at once; the same cause again after 1 s
+    out = rig.exchange(command_long(31012, 7.0))  # the adaptation switch with a bad param1
+    assert any("command 31012 refused" in t for t in rig.gcs.statustexts(out))
+    out = rig.run(1.0) + rig.exchange(command_long(400, 99.0))
+    assert any("command 400 refused" in t for t in rig.gcs.statustexts(out))

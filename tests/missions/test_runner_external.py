@@ -164,3 +164,16 @@ def test_the_plant_port_for_a_running_vehicle_follows_px4s_convention(link):
     mission = parse_mission(MISSION.replace('link = "tcp"', f'link = "{link}"'))
     url = _external_vehicle_hil(mission, RunOptions(out_dir=Path("x"), vehicle_url="u"))
     assert url == {"tcp": "tcpin:127.0.0.1:4560", "udp": "udpin:127.0.0.1:14560"}[link]
+
+
+def test_a_plant_url_with_nothing_there_fails_at_once_naming_it(tmp_path):
+    # GIVEN `--plant tcp:...` on a port where no plant listens
+    from missions.runner import PLANT_ABSENT_S, RunError
+
+    url = f"tcp:127.0.0.1:{free_port(socket.SOCK_STREAM)}"
+    options = RunOptions(out_dir=tmp_path / "run", progress=None, gcs_url=None, plant_url=url)
+    # WHEN the runner flies THEN it fails once the vehicle has had no sensor data for 2 s
+    # (not after 120 s + 20 s per mission second), naming the URL
+    with pytest.raises(RunError, match=f"no plant at {url}: the vehicle got no HIL_SENSOR"):
+        run_mission(parse_mission(MISSION, source="m.toml"), options)
+    assert PLANT_ABSENT_S == 2.0
