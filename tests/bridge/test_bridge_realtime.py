@@ -162,21 +162,23 @@ def test_prompt_vehicle_answers_every_tick_on_time_and_the_command_is_held():
 
 
 def test_slow_vehicle_replies_are_late():
-    # GIVEN a vehicle that answers 3 ms after each 2 ms tick
-    rt, ctl = _rt()
-    stop = threading.Event()
-    th = threading.Thread(target=_vehicle, args=(ctl, stop, 0.003))
-    th.start()
-    try:
-        _run(rt, 60)
-    finally:
-        stop.set()
-        th.join(2.0)
+    # GIVEN 500 Hz on a simulated clock and a vehicle that answers 3 ms after each 2 ms tick
+    clock = SimClock()
+    a, b = memory_pair()
+    plant_link = MavLink(a, 1, 200)
+    rt = RealtimeSimulatorEnd(_SimTimeLink(plant_link, clock), 500.0, clock_ns=clock,
+                              sleep=clock.sleep)
+    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
+    for k in range(60):
+        rt.step(sensor((k + 1) * 2000))
+        s = ctl.poll(0.0)
+        clock.work(0.003)
+        ctl.answer(actuator(s.t_us))
     rt.finish(drain_s=0.1)
-    snap = rt.link.counters.snapshot()
-    # THEN its replies are counted late (it also falls behind: some ticks are missing)
-    assert snap.late_replies >= 10
-    assert snap.late_replies + snap.replies + snap.missing_replies == 60
+    snap = plant_link.counters.snapshot()
+    # THEN every reply but the last tick's came after the next tick was due: late, none lost
+    assert snap.late_replies == 59 and snap.replies == 1 and snap.missing_replies == 0
+    assert rt.pacer.late_ticks == 59
 
 
 def test_unanswered_ticks_are_missing_after_the_window():
