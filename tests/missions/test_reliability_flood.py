@@ -72,4 +72,4 @@ def test_a_flood_of_strangers_on_the_plant_port_changes_nothing_in_a_real_time_f
     # AND the strangers were counted, not served: the plant kept its one peer
     counters = loud.summary["counters"]
     assert counters["peer_connects"] == 1 and counters["foreign_peer"] > 0.5 * n
-    assert rate > 10_000, "the flood did not reach a useful rate on this machine"
+    assert rate > 0.5 * FLOOD_HZ, "the flood did not reach a useful rate on this machine"
