@@ -57,17 +57,22 @@ def build_image(target: str = "mps2-selftest", build_dir: Path = BUILD_DIR) -> P
     why = toolchain_missing()
     if why:
         raise QemuBoardError(why)
+    run_make(["-f", str(BOARD_MK), target, f"MPS2_BUILD={build_dir}"], f"image {target}")
+    return build_dir / images[target]
+
+
+def run_make(args: list[str], what: str) -> None:
+    """``make -C firmware ARGS``; QemuBoardError with the output's tail when it fails."""
     proc = subprocess.run(
-        ["make", "--no-print-directory", "-f", str(BOARD_MK), target, f"MPS2_BUILD={build_dir}"],
+        ["make", "--no-print-directory", *args],
         cwd=FIRMWARE,
         capture_output=True,
         text=True,
-        timeout=600,
+        timeout=900,
     )
     if proc.returncode != 0:
         tail = "\n".join((proc.stdout + proc.stderr).splitlines()[-25:])
-        raise QemuBoardError(f"building the {MACHINE} image {target} failed:\n{tail}")
-    return build_dir / images[target]
+        raise QemuBoardError(f"building the {MACHINE} {what} failed:\n{tail}")
 
 
 def _die_with_parent() -> None:

@@ -92,7 +92,7 @@ def tick_budget(console_path: Path, icount_shift: int, skip_ticks: int = 0) -> T
 @dataclass(frozen=True)
 class ImageSize:
     """``arm-none-eabi-size`` (Berkeley) of an image: flash = text + data (the initial values
-    of .data are stored in flash), RAM = data + bss (bss includes the 16 KiB stack block)."""
+    of .data are stored in flash), RAM = data + bss (bss includes the 8 KiB stack block)."""
 
     text: int
     data: int

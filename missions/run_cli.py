@@ -78,10 +78,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--vehicle-program",
-        choices=("python", "firmware"),
+        choices=("python", "firmware", "firmware-qemu"),
         default="python",
-        help="the vehicle this runner starts: quadhil vehicle (python) or the C firmware's "
-        "host build (firmware: built with make -C firmware host if needed)",
+        help="the vehicle this runner starts: quadhil vehicle (python), the C firmware's "
+        "host build (firmware: built with make -C firmware host if needed), or the firmware "
+        "on QEMU's emulated Cortex-M4F (firmware-qemu: mps2-an386, its UARTs on ptys)",
     )
     p.add_argument(
         "--autopilot",
@@ -124,7 +125,12 @@ def main(args: argparse.Namespace) -> int:
     )
     previous = signal.signal(signal.SIGTERM, _interrupt)  # stop as Ctrl-C does: logs kept
     try:
-        result = run_mission(mission, options)
+        if args.vehicle_program == "firmware-qemu":
+            from missions.qemu_vehicle import run_on_qemu
+
+            result = run_on_qemu(mission, options)
+        else:
+            result = run_mission(mission, options)
     except MissionError as exc:
         print(f"quadhil run: {exc}", file=sys.stderr)
         return 2

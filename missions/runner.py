@@ -82,6 +82,8 @@ class RunOptions:
     autopilot : who flies the plant: "none" (our vehicle) or "ardupilot" (ArduCopter SITL
         on the JSON link, ``missions.ardupilot_flight``).
     ardupilot_build : the ArduPilot SITL build (default: $ARDUPILOT_SITL_BUILD).
+    reply_timeout_s : the plant's strict lockstep wait for a reply (None: the plant's 2 s); an
+        emulated board on a busy host needs longer.
     """
 
     out_dir: Path
@@ -96,6 +98,8 @@ class RunOptions:
     progress: TextIO | None = field(default=sys.stderr, repr=False)
     python: str = sys.executable
     plots: bool = True
+    reply_timeout_s: float | None = None
+    wall_timeout_s: float | None = None  # the plant's wall-time limit (None: 60 s + 20 x duration)
     vehicle_program: str = "python"
     autopilot: str = "none"
     ardupilot_build: str | None = None
@@ -499,6 +503,11 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                 mission.policy,
                 "--boot-timeout-s",
                 str(PLANT_BOOT_TIMEOUT_S),
+                *(
+                    ["--reply-timeout-s", str(options.reply_timeout_s)]
+                    if options.reply_timeout_s
+                    else []
+                ),
                 "--summary-json",
                 str(out / "plant_summary.json"),
             ]
@@ -510,7 +519,7 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                 options,
                 echo=lambda line: line.startswith(_PLANT_PROGRESS),
             )
-            timeout_s = 60.0 + 20.0 * mission.duration_s
+            timeout_s = options.wall_timeout_s or 60.0 + 20.0 * mission.duration_s
             rc, why = _wait_plant(plant, vehicle, timeout_s)
             wall = time.perf_counter() - t0
             plant.reader.join(timeout=2.0)

@@ -50,6 +50,13 @@ static void console_text(const char *s)
     (void)cmsdk_uart_write(CONSOLE, (const uint8_t *)s, n);
 }
 
+void mps2_console_line(const char *prefix, const char *text)
+{
+    console_text(prefix);
+    console_text(text);
+    console_text("\n");
+}
+
 static char *put_dec(char *p, uint32_t v)
 {
     char digits[10];
@@ -106,22 +113,27 @@ size_t board_write(board_link link, const uint8_t *buf, size_t len)
 
 uint64_t board_micros(void)
 {
-    return systick_clock_cycles() / (MPS2_SYSCLK_HZ / 1000000u);
+    return systick_clock_cycles_fast() / (MPS2_SYSCLK_HZ / 1000000u);
+}
+
+static int rx_pending(void)
+{
+    return cmsdk_uart_rx_available(&uarts[0]) || cmsdk_uart_rx_available(&uarts[1]);
 }
 
 void board_idle(uint32_t max_us)
 {
+    if (rx_pending())
+        return;
     uint64_t deadline = board_micros() + max_us;
-    for (;;) {
+    while (!rx_pending() && board_micros() < deadline) {
         /* Masked check-then-sleep: an interrupt arriving between the check and WFI still
-         * wakes the core (WFI wakes on a pending interrupt even with PRIMASK set). */
+         * wakes the core (WFI wakes on a pending interrupt even with PRIMASK set). Wakes: a
+         * received byte, or the 1 kHz SysTick. */
         __asm volatile("cpsid i" ::: "memory");
-        if (cmsdk_uart_rx_available(&uarts[0]) || cmsdk_uart_rx_available(&uarts[1]) ||
-            board_micros() >= deadline) {
-            __asm volatile("cpsie i" ::: "memory");
-            return;
-        }
-        __asm volatile("wfi\n\tcpsie i" ::: "memory");
+        if (!rx_pending())
+            __asm volatile("wfi" ::: "memory");
+        __asm volatile("cpsie i" ::: "memory");
     }
 }
 

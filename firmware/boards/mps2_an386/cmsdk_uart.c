@@ -87,19 +87,24 @@ size_t cmsdk_uart_write(const cmsdk_uart *u, const uint8_t *buf, size_t len)
 
 void cmsdk_uart_rx_isr(const cmsdk_uart *u)
 {
+    /* Few register accesses a byte (each is a trip through the emulator's I/O path): clear the
+     * interrupt, then take bytes while the holding register is full. The interrupt may come
+     * again for a byte this loop already took: then the register is empty and nothing is read. */
     cmsdk_uart_rings *r = u->rings;
     UART_INTSTATUS(u->base) = INT_RX;
-    if (UART_STATE(u->base) & STATE_RXOVERRUN) {
-        UART_STATE(u->base) = STATE_RXOVERRUN;
-        r->rx_overrun++;
-    }
-    while (UART_STATE(u->base) & STATE_RXFULL) {
+    uint32_t state = UART_STATE(u->base);
+    while (state & STATE_RXFULL) {
         uint8_t byte = (uint8_t)UART_DATA(u->base);
         r->rx_bytes++;
         if (r->rx_head - r->rx_tail < CMSDK_UART_RX_RING)
             r->rx[r->rx_head++ & RX_MASK] = byte;
         else
             r->rx_dropped++;
+        state = UART_STATE(u->base);
+    }
+    if (state & STATE_RXOVERRUN) {
+        UART_STATE(u->base) = STATE_RXOVERRUN;
+        r->rx_overrun++;
     }
 }
 

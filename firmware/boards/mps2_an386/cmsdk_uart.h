@@ -8,7 +8,7 @@
 
 /* Ring sizes in bytes (powers of two). RX holds a burst between two polls of the main loop; a
  * full RX ring drops the new byte and counts it (rx_dropped), never blocks the interrupt. */
-#define CMSDK_UART_RX_RING 2048u
+#define CMSDK_UART_RX_RING 512u
 #define CMSDK_UART_TX_RING 2048u
 
 typedef struct {

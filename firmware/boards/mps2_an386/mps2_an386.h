@@ -33,6 +33,11 @@
 
 /* Implemented in cmsdk_uart.c: polled output on the console UART, for the fault handler. */
 void mps2_console_putc_polled(char c);
+/* Implemented in board_mps2.c: one console line, prefix then text. */
+void mps2_console_line(const char *prefix, const char *text);
+/* The build's configuration of the application, called between board_init and fw_app_init
+ * (default_config.c, a mission's generated one, or the self-test's). */
+void mps2_configure(void);
 /* Implemented in startup.c: painted-stack high-water mark and the stack block's size. */
 uint32_t board_stack_used_bytes(void);
 uint32_t board_stack_size_bytes(void);

@@ -9,7 +9,7 @@ MEMORY
   RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 64K
 }
 
-STACK_SIZE = 16K;
+STACK_SIZE = 8K;
 ENTRY(reset_handler)
 
 SECTIONS

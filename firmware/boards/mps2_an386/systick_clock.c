@@ -27,6 +27,26 @@ void systick_clock_init(void)
     SYST_CSR = CSR_ENABLE | CSR_TICKINT | CSR_CLKSOURCE_CPU;
 }
 
+uint64_t systick_clock_cycles_fast(void)
+{
+    /* With interrupts enabled a wrap is counted by the interrupt at once: read the count on
+     * both sides of the counter and retry if it moved (one register access as a rule). */
+    uint32_t primask;
+    __asm volatile("mrs %0, primask" : "=r"(primask));
+    if (primask)
+        return systick_clock_cycles();
+    uint32_t wraps, value;
+    do {
+        wraps = systick_wraps;
+        value = SYST_CVR;
+    } while (wraps != systick_wraps);
+    uint32_t elapsed_in_tick = (CYCLES_PER_TICK - 1u) - value;
+    /* Just after a wrap its interrupt may not have run yet: then it is still pending. */
+    if (elapsed_in_tick < CYCLES_PER_TICK / 16u && (SCB_ICSR & ICSR_PENDSTSET))
+        wraps++;
+    return (uint64_t)wraps * CYCLES_PER_TICK + elapsed_in_tick;
+}
+
 uint64_t systick_clock_cycles(void)
 {
     uint32_t primask;

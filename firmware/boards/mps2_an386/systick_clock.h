@@ -11,5 +11,7 @@
 void systick_clock_init(void);
 /* System-clock cycles (25 MHz) since systick_clock_init; monotonic. */
 uint64_t systick_clock_cycles(void);
+/* The same with fewer register accesses (one, when interrupts are enabled). */
+uint64_t systick_clock_cycles_fast(void);
 
 #endif

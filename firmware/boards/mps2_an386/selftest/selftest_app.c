@@ -57,6 +57,16 @@ static void reply(const char *tag, const uint32_t *values, int n, int hex)
     (void)board_write(BOARD_LINK_GROUND, (const uint8_t *)line, p);
 }
 
+uint32_t fw_app_idle_us(void)
+{
+    return 1000u;
+}
+
+const char *fw_app_error(void)
+{
+    return 0;
+}
+
 void fw_app_init(void)
 {
     static const char hello[] = "READY\n";
