@@ -17,6 +17,7 @@ PARTS: tuple[tuple[str, str], ...] = (
     ("bridge", "hil_bridge.bench"),
     ("plant", "plant.bench"),
     ("controller", "controller.bench"),
+    ("firmware", "missions.bench_firmware"),
     ("sitl", "missions.bench_sitl"),
     ("campaign", "missions.bench_campaign"),
     ("firmware_qemu", "missions.bench_qemu"),
