@@ -79,7 +79,7 @@ class EstimatorGains(NamedTuple):
     acc_gate: float = 0.15
     tilt_gate_rad: float = 0.07
     vel_w_rad_s: float = 0.8
-    mag_decl_rad: float = 0.05236
+    mag_decl_rad: float = 0.05945
     height_w_rad_s: float = 1.0
     ground_alt_m: float = 488.0
 

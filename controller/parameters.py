@@ -66,7 +66,7 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("EST_ACC_GATE", 0.15, 0.0, 1.0, "g", "skip accel correction if | |a| - g | > this"),
     ParamSpec("EST_VEL_W", 0.8, 0.0, 10.0, "rad/s", "GPS velocity aiding bandwidth (0 off)"),
     ParamSpec("EST_TILT_GATE", 0.07, 0.0, 1.5, "rad", "no accel fusion above this tilt (0 off)"),
-    ParamSpec("EST_MAG_DECL", 0.05236, -3.1416, 3.1416, "rad", "magnetic declination"),
+    ParamSpec("EST_MAG_DECL", 0.05945, -3.1416, 3.1416, "rad", "magnetic declination"),
     ParamSpec("EST_HGT_W", 1.0, 0.1, 20.0, "rad/s", "baro/accel height filter crossover"),
     ParamSpec("EST_GND_ALT", 488.0, -500.0, 9000.0, "m", "ground altitude AMSL (baro reference)"),
     # the peer laws of the comparison (issue 6): their modules own their defaults

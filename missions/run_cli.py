@@ -7,14 +7,13 @@ same), 2 for an invalid mission. SIGTERM stops the run as Ctrl-C does, outputs k
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from pathlib import Path
 
 from missions.mission_file import LINKS, MissionError, load_mission, shipped_missions
-from missions.runner import SERIAL_BAUD, RunError, RunOptions, run_mission
-
-AUTOPILOTS = ("none", "ardupilot")
+from missions.runner import AUTOPILOT_CHOICES, SERIAL_BAUD, RunError, RunOptions, run_mission
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -85,19 +84,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "on QEMU's emulated Cortex-M4F (firmware-qemu: mps2-an386, its UARTs on ptys)",
     )
     p.add_argument(
-        "--autopilot",
-        choices=AUTOPILOTS,
-        default="none",
-        help="who flies the plant: none (our vehicle, default) or ardupilot (ArduCopter SITL "
-        "on ArduPilot's JSON physics link: takes off to start_height_m, flies the attitude "
-        "events as GUIDED targets, lands)",
-    )
-    p.add_argument(
         "--ardupilot-build",
         metavar="DIR",
         default=None,
         help="ArduPilot SITL build with bin/arducopter and params/copter.parm "
         "(default $ARDUPILOT_SITL_BUILD)",
+    )
+    p.add_argument(
+        "--autopilot",
+        choices=AUTOPILOT_CHOICES,
+        default="none",
+        help="who flies the plant: none (our vehicle, default) or a real autopilot SITL "
+        "(px4: PX4 takes off to start_height_m, flies the mission's attitude events as "
+        "offboard set points, lands; ardupilot: ArduCopter on ArduPilot's JSON physics link, "
+        "the attitude events as GUIDED targets)",
+    )
+    p.add_argument(
+        "--px4-build",
+        metavar="DIR",
+        default=os.environ.get("PX4_SITL_BUILD"),
+        help="with --autopilot px4: the PX4 SITL build (bin/px4, etc/; default "
+        "$PX4_SITL_BUILD)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
@@ -122,6 +129,7 @@ def main(args: argparse.Namespace) -> int:
         vehicle_program=args.vehicle_program,
         autopilot=args.autopilot,
         ardupilot_build=args.ardupilot_build,
+        px4_build=args.px4_build,
     )
     previous = signal.signal(signal.SIGTERM, _interrupt)  # stop as Ctrl-C does: logs kept
     try:

@@ -79,9 +79,11 @@ class RunOptions:
     plots : write plots/*.png (batch runs may skip them).
     vehicle_program : "python" (``quadhil vehicle``) or "firmware" (the C firmware's host
         build, ``missions.fw_vehicle``).
-    autopilot : who flies the plant: "none" (our vehicle) or "ardupilot" (ArduCopter SITL
-        on the JSON link, ``missions.ardupilot_flight``).
+    autopilot : who flies the plant: "none" (our vehicle) or a real autopilot SITL from
+        ``AUTOPILOTS``: "px4" (PX4 on our plant, ``missions.px4_run``) or "ardupilot"
+        (ArduCopter on the JSON link, ``missions.ardupilot_flight``).
     ardupilot_build : the ArduPilot SITL build (default: $ARDUPILOT_SITL_BUILD).
+    px4_build : for "px4", the PX4 SITL build folder (bin/px4, etc/).
     reply_timeout_s : the plant's strict lockstep wait for a reply (None: the plant's 2 s); an
         emulated board on a busy host needs longer.
     """
@@ -103,6 +105,7 @@ class RunOptions:
     vehicle_program: str = "python"
     autopilot: str = "none"
     ardupilot_build: str | None = None
+    px4_build: str | None = None
 
 
 @dataclass(frozen=True)
@@ -146,8 +149,12 @@ def run_mission(mission: Mission, options: RunOptions) -> RunResult:
         )
     aborted = None
     try:
-        if options.autopilot == "ardupilot":
-            extra = _fly_ardupilot(mission, out, options)
+        if options.autopilot != "none":
+            if options.autopilot not in AUTOPILOTS:
+                raise RunError(
+                    f"autopilot {options.autopilot!r}; allowed: none, {', '.join(AUTOPILOTS)}"
+                )
+            extra = AUTOPILOTS[options.autopilot](mission, out, options)
         elif mission.link == "memory":
             extra = _fly_in_memory(mission, out, options)
         else:
@@ -176,6 +183,22 @@ def _fly_ardupilot(mission: Mission, out: Path, options: RunOptions) -> dict[str
         return fly_ardupilot(mission, out, options.ardupilot_build, options.progress)
     except (SitlError, FlightError, PlantRunError) as exc:
         raise RunError(str(exc)) from None
+
+
+def _fly_px4(mission: Mission, out: Path, options: RunOptions) -> dict[str, Any]:
+    from missions.px4_run import fly_px4
+
+    return fly_px4(mission, out, options)
+
+
+# A real autopilot on our plant: name -> function(mission, out_dir, options) -> the run's extra
+# metrics; it writes plant.csv and vehicle.csv (its side of the flight), from which the usual
+# outputs follow.
+AUTOPILOTS: dict[str, Callable[[Mission, Path, RunOptions], dict[str, Any]]] = {
+    "px4": _fly_px4,
+    "ardupilot": _fly_ardupilot,
+}
+AUTOPILOT_CHOICES = ("none", *AUTOPILOTS)
 
 
 # -- in memory ----------------------------------------------------------------------------

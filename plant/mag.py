@@ -3,8 +3,11 @@
 Field in NED [gauss] from strength F, declination D (east of north) and inclination I (down
 from the horizontal): B_N = F (cos I cos D, cos I sin D, sin I). The body reads
 B_B = R(q_NB)ᵀ B_N + σ n with σ = N / sqrt(Δt) at ``mag_rate_hz`` (100 Hz).
-Defaults are the WMM field at PX4's default home (Zurich), so PX4's own declination table
-and field-strength checks agree with it.
+Defaults are the field PX4's own WMM tables give at its default home (Zurich): declination
+3.406°, inclination 63.157°, 0.4824 gauss, as EKF2 logs them (``EKF2_MAG_DECL``,
+``estimator_status.mag_inclination_ref_deg`` / ``mag_strength_ref_gs``), so PX4's heading
+and field checks agree with the plant to the table's precision (3.0° put a 0.4° yaw error
+into every PX4 flight).
 """
 
 from __future__ import annotations

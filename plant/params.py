@@ -262,6 +262,10 @@ _SENSOR_RANGES: dict[str, _Range] = {
     "gps_horizontal_noise_m": _Range(0.0, 100.0, unit="m"),
     "gps_vertical_noise_m": _Range(0.0, 100.0, unit="m"),
     "gps_velocity_noise_m_s": _Range(0.0, 10.0, unit="m/s"),
+    "gps_noise_time_s": _Range(0.0, 100.0, unit="s"),
+    "gps_bias_horizontal_m": _Range(0.0, 100.0, unit="m"),
+    "gps_bias_vertical_m": _Range(0.0, 100.0, unit="m"),
+    "gps_bias_time_s": _Range(1.0, 1e6, unit="s"),
     "gps_satellites": _Range(0, 64),
     "home_lat_deg": _Range(-89.0, 89.0, unit="deg"),
     "home_lon_deg": _Range(-180.0, 180.0, unit="deg"),
@@ -284,8 +288,10 @@ class SensorParams:
         optional linear drift [Pa/s].
     mag_* : Earth field of the home location (strength, declination east of north,
         inclination down from horizontal), rotated into the body, at ``mag_rate_hz``.
-    gps_* : NED position around the home, 10 Hz, white noise; ``home_*`` WGS-84 origin
-        (PX4's default home in Zurich).
+    gps_* : NED position around the home, 10 Hz: receiver noise σ per fix low-pass filtered
+        with ``gps_noise_time_s``, plus a bias wandering with stationary σ
+        ``gps_bias_*_m`` and correlation time ``gps_bias_time_s`` (``plant.gps.Gps``);
+        white velocity noise; ``home_*`` WGS-84 origin (PX4's default home in Zurich).
     ground_truth_rate_hz : default rate of HIL_STATE_QUATERNION (SET_MESSAGE_INTERVAL
         changes it at run time; 0 = never).
     """
@@ -303,13 +309,17 @@ class SensorParams:
     baro_drift_Pa_s: float = 0.0
     mag_rate_hz: float = 100.0
     mag_noise_density_gauss_sqrtHz: float = 4e-4
-    mag_strength_gauss: float = 0.484
-    mag_declination_deg: float = 3.0
-    mag_inclination_deg: float = 63.5
+    mag_strength_gauss: float = 0.4824
+    mag_declination_deg: float = 3.406
+    mag_inclination_deg: float = 63.157
     gps_rate_hz: float = 10.0
-    gps_horizontal_noise_m: float = 0.2
-    gps_vertical_noise_m: float = 0.3
+    gps_horizontal_noise_m: float = 0.03
+    gps_vertical_noise_m: float = 0.05
     gps_velocity_noise_m_s: float = 0.05
+    gps_noise_time_s: float = 0.4
+    gps_bias_horizontal_m: float = 0.3
+    gps_bias_vertical_m: float = 0.4
+    gps_bias_time_s: float = 3600.0
     gps_satellites: int = 10
     home_lat_deg: float = 47.397742
     home_lon_deg: float = 8.545594

@@ -272,6 +272,18 @@ class Simulator:
         self.t_us += self.dt_us
         self._frames = self._sample()
 
+    def start_mission(self, t_us: int, events: tuple = ()) -> None:
+        """Restart mission time at ``t_us`` (a tick time) with ``events`` (mission time):
+        for an autopilot that flies its own take-off first, so that the mission and its
+        plant events begin after it."""
+        from plant.events import check_sequence
+
+        self.t_start_us = t_us
+        self._events = list(check_sequence(tuple(events)))
+        self._next_event = 0
+        self._disturbances = []
+        self._sum_disturbances()
+
     def advance_held(self) -> None:
         """A boot-phase tick (no actuator frame yet): time advances, the vehicle is held
         still, the rotors keep their speeds, the sensors sample (noise included)."""

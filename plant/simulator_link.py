@@ -125,6 +125,8 @@ class PlantLoop:
     progress : stream for progress lines (None: quiet).
     spin_s : lockstep, a socket transport: poll for the reply for up to this long before
         sleeping (``hil_bridge.sockets``; 0: never spin).
+    on_tick : lockstep, called after each simulated tick (a script running in simulation
+        time, e.g. set points to a real autopilot); returning True ends the run ("stopped").
     """
 
     def __init__(
@@ -141,6 +143,7 @@ class PlantLoop:
         log_path: str | os.PathLike | None = None,
         progress: TextIO | None = None,
         spin_s: float = 0.0,
+        on_tick: Callable[[], bool] | None = None,
     ):
         if mode not in MODES:
             raise ValueError(f"mode = {mode!r}; allowed: {', '.join(MODES)}")
@@ -149,6 +152,7 @@ class PlantLoop:
         if not spin_s >= 0:
             raise ValueError(f"spin_s = {spin_s!r} must be >= 0")
         self.spin_s = spin_s
+        self.on_tick = on_tick
         self.sim = sim
         self.link = link
         self.mode = mode
@@ -364,7 +368,10 @@ class PlantLoop:
         self.apply(first)
         link = self.link
         generation = link.generation
+        on_tick = self.on_tick
         while True:
+            if on_tick is not None and on_tick():
+                return "stopped"
             if sim.finished:
                 return "duration"
             if max_ticks is not None and self.ticks >= max_ticks:

@@ -63,7 +63,7 @@ def _fly(est: str, duration_s: float, seed: int, events=(), plant_events=(),
     return fly(ps, vs, truth_interval_us=1000 if est == "truth" else None)
 
 
-INCLINATION_RAD = R(63.5)  # the plant's magnetic field (SensorParams default)
+INCLINATION_RAD = R(63.157)  # the plant's magnetic field (SensorParams default)
 DYNAMIC_ERROR_DEG = 0.6  # what the estimate may add in the pulses, beyond the static error
 
 

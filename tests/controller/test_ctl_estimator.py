@@ -16,10 +16,10 @@ from plant.baro import isa_altitude_m, isa_pressure_Pa
 
 G = 9.80665
 DT = 1e-3
-DECL = math.radians(3.0)
-INCL = math.radians(63.5)
-M_N = (0.484 * math.cos(INCL) * math.cos(DECL), 0.484 * math.cos(INCL) * math.sin(DECL),
-       0.484 * math.sin(INCL))
+DECL = math.radians(3.406)
+INCL = math.radians(63.157)
+M_N = (0.4824 * math.cos(INCL) * math.cos(DECL), 0.4824 * math.cos(INCL) * math.sin(DECL),
+       0.4824 * math.sin(INCL))
 HOME_ALT = 488.0
 
 

@@ -258,7 +258,7 @@ def test_gps_and_truth_carry_the_true_state(make_sim):
     assert truth.q_NB == pytest.approx((1.0, 0.0, 0.0, 0.0), abs=1e-12)
     assert truth.alt_m == pytest.approx(s.home_alt_m + 1.5, abs=1e-9)
     assert (truth.lat_deg, truth.lon_deg) == pytest.approx((s.home_lat_deg, s.home_lon_deg))
-    assert gps.alt_m == pytest.approx(s.home_alt_m + 1.5, abs=5 * s.gps_vertical_noise_m)
+    assert gps.alt_m == pytest.approx(s.home_alt_m + 1.5, abs=5 * sim.gps.epv_m)
     assert sensor.pressure_alt_m == pytest.approx(s.home_alt_m + 1.5, abs=0.5)
 
 

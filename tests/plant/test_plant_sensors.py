@@ -83,9 +83,9 @@ def test_mag_reads_the_earth_field_rotated_into_the_body():
     # then B_N rotated by −90° about down (north component now on −y)
     p = SensorParams(mag_noise_density_gauss_sqrtHz=0.0)
     mag = Mag(p, np.random.default_rng(0))
-    b = earth_field_N_gauss(0.484, 3.0, 63.5)
-    assert math.hypot(*b) == pytest.approx(0.484, rel=1e-12)
-    assert math.degrees(math.atan2(b[2], math.hypot(b[0], b[1]))) == pytest.approx(63.5)
+    b = earth_field_N_gauss(0.4824, 3.406, 63.157)
+    assert math.hypot(*b) == pytest.approx(0.4824, rel=1e-12)
+    assert math.degrees(math.atan2(b[2], math.hypot(b[0], b[1]))) == pytest.approx(63.157)
     assert mag.sample((1.0, 0.0, 0.0, 0.0)) == pytest.approx(b, abs=1e-15)
     east = frames.quat_from_euler_zyx(0.0, 0.0, math.pi / 2)
     assert mag.sample(east) == pytest.approx((b[1], -b[0], b[2]), abs=1e-15)
@@ -104,16 +104,32 @@ def test_map_projection_is_pxs_azimuthal_equidistant():
         )
 
 
-def test_gps_fix_is_the_true_position_within_its_noise():
-    # GIVEN the GPS model WHEN 500 fixes of one NED position are taken THEN the projected
-    # positions scatter around it with σ_h, the altitude with σ_v (15 %)
+def test_gps_error_is_a_slow_bias_plus_filtered_noise():
+    # GIVEN the GPS model (bias σ_b, τ_b = 3600 s; noise σ, τ = 0.4 s) WHEN 200 receivers
+    # (seeds) each take 600 fixes (60 s at 10 Hz) of one position THEN across receivers the
+    # error has σ = sqrt(σ_b² + σ²) (the reported eph/epv); within one receiver consecutive
+    # fixes differ by the filtered noise only, and the altitude drifts over the minute by the
+    # bias walk σ_b sqrt(2 (1 − exp(−60 s/τ_b))) plus the noise (20 %)
     p = SensorParams()
-    gps = Gps(p, np.random.default_rng(2))
-    fixes = [gps.sample((10.0, -5.0, -2.0), (1.0, 0.0, 0.0)) for _ in range(500)]
-    ne = np.array([project(f.lat_deg, f.lon_deg, p.home_lat_deg, p.home_lon_deg) for f in fixes])
-    alt = np.array([f.alt_m for f in fixes])
-    assert ne.mean(axis=0) == pytest.approx((10.0, -5.0), abs=0.05)
-    assert ne.std(axis=0) == pytest.approx((0.2, 0.2), rel=0.15)
-    assert alt.mean() == pytest.approx(490.0, abs=0.05)
-    assert alt.std() == pytest.approx(0.3, rel=0.15)
-    assert fixes[0].eph_m == 0.2 and fixes[0].satellites == 10
+    first, drift, step = [], [], []
+    for seed in range(200):
+        gps = Gps(p, np.random.default_rng(seed))
+        fixes = [gps.sample((10.0, -5.0, -2.0), (1.0, 0.0, 0.0)) for _ in range(600)]
+        alt = np.array([f.alt_m for f in fixes])
+        ne = project(fixes[0].lat_deg, fixes[0].lon_deg, p.home_lat_deg, p.home_lon_deg)
+        first.append((ne[0] - 10.0, ne[1] + 5.0, alt[0] - 490.0))
+        drift.append(alt[-1] - alt[0])
+        step.append(alt[1] - alt[0])
+    first = np.array(first)
+    sv = math.hypot(p.gps_bias_vertical_m, p.gps_vertical_noise_m)
+    sh = math.hypot(p.gps_bias_horizontal_m, p.gps_horizontal_noise_m)
+    assert first.std(axis=0) == pytest.approx((sh, sh, sv), rel=0.2)
+    assert fixes[0].eph_m == pytest.approx(sh) and fixes[0].epv_m == pytest.approx(sv)
+    a = math.exp(-0.1 / p.gps_noise_time_s)
+    assert np.std(step) == pytest.approx(p.gps_vertical_noise_m * math.sqrt(2 * (1 - a)),
+                                         rel=0.2)
+    walk = p.gps_bias_vertical_m * math.sqrt(2 * (1 - math.exp(-60.0 / p.gps_bias_time_s)))
+    assert np.std(drift) == pytest.approx(math.hypot(walk, p.gps_vertical_noise_m * 2**0.5),
+                                          rel=0.2)
+    assert fixes[0].satellites == 10
+
