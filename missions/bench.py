@@ -21,6 +21,7 @@ PARTS: tuple[tuple[str, str], ...] = (
     ("sitl", "missions.bench_sitl"),
     ("campaign", "missions.bench_campaign"),
     ("firmware_qemu", "missions.bench_qemu"),
+    ("px4", "missions.bench_px4"),
 )
 
 

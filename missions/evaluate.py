@@ -6,6 +6,11 @@ Every scenario is one mission with a fixed seed, flown in lockstep over the in-m
 * ``paper-baseline`` — the paper's baseline (24) alone (adaptation off);
 * ``px4`` — PX4's cascade (tilt-prioritized attitude P + rate PID), PX4's default gains;
 * ``lee`` — Lee, Leok and McClamroch's geometric SO(3) law at the paper's bandwidth;
+* ``px4-sitl`` (``--laws``, with a PX4 build) — the real PX4: its attitude and rate
+  controllers (and EKF2) fly the same command q_c, sent as offboard attitude set points at
+  PX4's own 250 Hz (``missions.px4_run``: PX4 takes off to 1.5 m itself, the scenario's
+  mission time starts in offboard; the thrust comes from our height hold on the true
+  height, PX4 has no altitude control in offboard attitude).
 * ``ardupilot-sitl`` — the real ArduCopter SITL (its EKF, its attitude controller) on the
   plant over ArduPilot's JSON link, when a build is given (``--ardupilot-build`` or
   $ARDUPILOT_SITL_BUILD): it takes off to the hover height, the scenario's events and pulses
@@ -43,10 +48,14 @@ LAWS: tuple[tuple[str, str, bool], ...] = (
     ("px4", "px4", False),
     ("lee", "lee", False),
 )
-SITL_AUTOPILOTS: tuple[tuple[str, str], ...] = (
-    # (label, RunOptions.autopilot): a real autopilot's SITL flying the cell's mission
-    ("ardupilot-sitl", "ardupilot"),
-)
+# labels flown by a real autopilot's SITL on our plant: label -> (the runner's autopilot
+# name, the RunOptions field that names its build)
+AUTOPILOT_LAWS: dict[str, tuple[str, str]] = {
+    "px4-sitl": ("px4", "px4_build"),
+    "ardupilot-sitl": ("ardupilot", "ardupilot_build"),
+}
+DEFAULT_LAWS = tuple(label for label, _, _ in LAWS)
+ALL_LAWS = (*DEFAULT_LAWS, *AUTOPILOT_LAWS)
 J = (6.5e-3, 6.5e-3, 1.2e-2)
 
 
@@ -151,13 +160,14 @@ def _fly_cell(
     scenario_name: str, label: str, out_dir: str, builds: dict[str, str] | None = None
 ) -> dict[str, Any]:
     """Worker: fly one cell (in memory, or a real autopilot's SITL for the labels of
-    ``SITL_AUTOPILOTS``); returns its scorecard entry (no wall-clock figures)."""
+    ``AUTOPILOT_LAWS``, its build from ``builds``); returns its scorecard entry (no
+    wall-clock figures)."""
     from missions.metrics import _window, tilt_error_deg
     from missions.mission_file import parse_mission
     from missions.runner import RunOptions, run_mission
 
     scenario = next(s for s in SCENARIOS if s.name == scenario_name)
-    autopilot = dict(SITL_AUTOPILOTS).get(label)
+    autopilot = AUTOPILOT_LAWS.get(label)
     if autopilot is None:
         law, adaptive = next((lw, a) for lab, lw, a in LAWS if lab == label)
     else:
@@ -167,7 +177,8 @@ def _fly_cell(
     )
     options = RunOptions(out_dir=Path(out_dir), progress=None, plots=False)
     if autopilot is not None:
-        options = replace(options, autopilot=autopilot, ardupilot_build=(builds or {})[label])
+        name, build_field = autopilot
+        options = replace(options, autopilot=name, **{build_field: (builds or {})[label]})
     result = run_mission(mission, options)
     tel = result.telemetry
     sl = _window(tel.t_s, PULSES_T_S - 1.0, PULSES_T_S)
@@ -208,13 +219,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="fly only this scenario",
     )
     parser.add_argument(
+        "--laws",
+        default=None,
+        metavar="LAW,...",
+        help=f"laws to fly, comma-separated, from {', '.join(ALL_LAWS)} (default "
+        f"{','.join(DEFAULT_LAWS)}, plus ardupilot-sitl when an ArduPilot build is given; "
+        "px4-sitl needs --px4-build)",
+    )
+    parser.add_argument(
+        "--px4-build",
+        metavar="DIR",
+        default=os.environ.get("PX4_SITL_BUILD"),
+        help="PX4 SITL build for px4-sitl (bin/px4, etc/; default $PX4_SITL_BUILD)",
+    )
+    parser.add_argument(
         "--ardupilot-build",
         metavar="DIR",
         default=None,
-        help="also fly every scenario with the real ArduCopter SITL of this build "
-        "(ardupilot-sitl; default $ARDUPILOT_SITL_BUILD, none: left out)",
+        help="ArduCopter SITL build for ardupilot-sitl (default $ARDUPILOT_SITL_BUILD; "
+        "given and no --laws: ardupilot-sitl is flown too)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def parse_laws(text: str) -> list[str]:
+    """The ``--laws`` list; ValueError names an unknown law."""
+    laws = [w.strip() for w in text.split(",") if w.strip()]
+    bad = [w for w in laws if w not in ALL_LAWS]
+    if bad or not laws:
+        raise ValueError(f"--laws {text!r}: unknown {bad}; allowed: {', '.join(ALL_LAWS)}")
+    return list(dict.fromkeys(laws))
 
 
 def run_matrix(
@@ -222,15 +256,23 @@ def run_matrix(
     jobs: int,
     only: list[str] | None = None,
     progress: Any = sys.stderr,
+    laws: list[str] | None = None,
     builds: dict[str, str] | None = None,
 ) -> dict[str, Any]:
     """Fly the matrix; returns the scorecard (also written as scorecard.json / .md).
 
-    builds : label of ``SITL_AUTOPILOTS`` -> its SITL build; those labels are flown too."""
+    laws : labels to fly (default: the in-memory laws, plus every ``AUTOPILOT_LAWS`` label
+        that has a build in ``builds``); builds : label of ``AUTOPILOT_LAWS`` -> its SITL
+        build."""
     builds = dict(builds or {})
+    if laws is None:
+        laws = [*DEFAULT_LAWS, *(lab for lab in AUTOPILOT_LAWS if lab in builds)]
+    laws = list(laws)
+    missing = [lab for lab in laws if lab in AUTOPILOT_LAWS and lab not in builds]
+    if missing:
+        raise ValueError(f"{', '.join(missing)}: no SITL build given")
     scenarios = [s for s in SCENARIOS if not only or s.name in only]
-    labels = [label for label, _, _ in LAWS] + [lab for lab, _ in SITL_AUTOPILOTS if lab in builds]
-    cells = [(s.name, label) for s in scenarios for label in labels]
+    cells = [(s.name, label) for s in scenarios for label in laws]
     results: dict[tuple[str, str], dict[str, Any]] = {}
     t0 = time.perf_counter()
     ctx = get_context("spawn")
@@ -253,18 +295,20 @@ def run_matrix(
         "flight": {
             "duration_s": FLIGHT_S,
             "pulses": "4 x 20 deg, 0.35 s, gaps 0.8 s, from 4 s",
-            "link": "memory (lockstep)",
+            "link": "memory (lockstep)"
+            + ("; px4-sitl: TCP lockstep to the real PX4 at 250 Hz, its EKF2, thrust from "
+               "our height hold" if "px4-sitl" in laws else ""),
             "estimator": "complementary filter",
             "attitude": "true (plant)",
         },
-        "laws": labels,
+        "laws": laws,
         "scenarios": [
             {
                 "name": s.name,
                 "title": s.title,
                 "mismatch": s.mismatch,
                 "seed": s.seed,
-                "results": {lab: results[(s.name, lab)] for lab in labels},
+                "results": {lab: results[(s.name, lab)] for lab in laws},
             }
             for s in scenarios
         ],
@@ -272,7 +316,7 @@ def run_matrix(
     (out / "scorecard.json").write_text(json.dumps(card, indent=2) + "\n", encoding="utf-8")
     (out / "scorecard.md").write_text(scorecard_markdown(card), encoding="utf-8")
     for s in scenarios:
-        comparison_plot(out, s, labels)
+        comparison_plot(out, s, laws)
     return card
 
 
@@ -319,7 +363,7 @@ def scorecard_markdown(card: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def comparison_plot(out: Path, scenario: Scenario, labels: list[str] | None = None) -> Path:
+def comparison_plot(out: Path, scenario: Scenario, laws: list[str] | None = None) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -334,9 +378,10 @@ def comparison_plot(out: Path, scenario: Scenario, labels: list[str] | None = No
         "paper-baseline": "tab:cyan",
         "px4": "tab:orange",
         "lee": "tab:green",
-        "ardupilot-sitl": "tab:red",
+        "px4-sitl": "tab:red",
+        "ardupilot-sitl": "tab:purple",
     }
-    for k, label in enumerate(labels or [lab for lab, _, _ in LAWS]):
+    for k, label in enumerate(laws or DEFAULT_LAWS):
         tel = Telemetry.from_csv(out / scenario.name / label / "telemetry.csv")
         t = tel.t_s
         if k == 0:
@@ -383,7 +428,15 @@ def main(args: argparse.Namespace) -> int:
             print(f"quadhil evaluate: {exc}", file=sys.stderr)
             return 2
     try:
-        card = run_matrix(out, args.jobs, args.only, None if args.quiet else sys.stderr, builds)
+        laws = parse_laws(args.laws) if args.laws else None
+    except ValueError as exc:
+        print(f"quadhil evaluate: {exc}", file=sys.stderr)
+        return 2
+    if args.px4_build:
+        builds["px4-sitl"] = args.px4_build
+    try:
+        card = run_matrix(out, args.jobs, args.only, None if args.quiet else sys.stderr,
+                          laws=laws, builds=builds)
     except Exception as exc:  # a failed flight names itself in the message
         print(f"quadhil evaluate: {exc}", file=sys.stderr)
         return 1

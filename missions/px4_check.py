@@ -54,6 +54,9 @@ def fly_check(build_root: str, out_dir: str, seed: int, hover_s: float,
         "wall_s": res.wall_s,
         "sim_s": res.sim_s,
         "real_time_factor": res.real_time_factor,
+        "hover_real_time_factor": (res.t_land_us - res.t_hover_us) * 1e-6 / res.hover_wall_s,
+        "missing_replies": res.counters.missing_replies,
+        "stale_replies": res.counters.stale_replies,
     }
 
 

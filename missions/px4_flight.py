@@ -43,6 +43,7 @@ AttitudeProgram = Callable[[int], Quat]
 MAIN_MODE_OFFBOARD = 6
 SUB_MODE_TAKEOFF, SUB_MODE_LOITER = 2, 3  # of main mode AUTO (4)
 SETTLED_M, SETTLE_S = 0.1, 4.0
+HOLD_TIMEOUT_S = 1.0
 OFFBOARD_LEAD_S = 0.2
 _MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
 
@@ -86,6 +87,7 @@ class Px4FlightResult:
     wall_s: float
     sim_s: float
     counters: Any
+    hover_wall_s: float  # wall time from t_hover_us to t_land_us (lockstep speed in hover)
 
     @property
     def real_time_factor(self) -> float:
@@ -220,7 +222,11 @@ class Px4Flight:
         transport = open_transport(f"tcpin:127.0.0.1:{self.px4.sim_port}")
         link = MavLink(transport, system_id=1, component_id=200,
                        tlog_path=self.out / "flight.tlog")
+        # PX4 in lockstep answers every tick once its lockstep components ran: waiting up
+        # to HOLD_TIMEOUT_S for it keeps the flight in true lockstep on a loaded machine
+        # (Gazebo's 10 ms hold would fly on with stale commands whenever PX4 is late)
         loop = PlantLoop(self.sim, link, policy="px4", boot_timeout_s=boot_timeout_s,
+                         hold_timeout_s=HOLD_TIMEOUT_S,
                          log_path=self.plant_log, on_tick=self._on_tick, spin_s=0.0)
         thread = threading.Thread(target=self._run_plant, args=(loop,), name="plant",
                                   daemon=True)
@@ -264,6 +270,7 @@ class Px4Flight:
                        or self.sim.t_us >= t_hold + SETTLE_S * 1e6, step_timeout_s,
                        "the climb to settle")
             marks["hover"] = self.sim.t_us
+            wall_hover = time.perf_counter()
             if plan.program is not None:
                 self._wait_sim(marks["hover"] + plan.hover_s * 1e6, step_timeout_s, "hover")
                 prog = _Program(self, plan)
@@ -279,6 +286,7 @@ class Px4Flight:
                 self._wait_sim(marks["hover"] + plan.hover_s * 1e6, step_timeout_s, "hover")
             try:
                 marks["land"] = self.sim.t_us
+                hover_wall = time.perf_counter() - wall_hover
                 driver.action.land()
             except ActionError as exc:
                 raise Px4Error(f"PX4 land: {exc}\n{self._px4_tail()}") from None
@@ -312,6 +320,7 @@ class Px4Flight:
             t_offboard_us=marks.get("offboard"), t_land_us=marks["land"],
             t_disarm_us=marks["disarm"], t_end_us=marks["end"], takeoff_ground_m=ground_down,
             wall_s=wall, sim_s=marks["end"] * 1e-6, counters=link.counters.snapshot(),
+            hover_wall_s=hover_wall,
         )
 
     def _hover_thrust(self) -> float:

@@ -1,12 +1,13 @@
 """The real PX4 SITL (``PX4_SITL_BUILD``) flying our plant: one take-off, hover and landing
 per seed, ten seeds, two PX4 instances at once; what the plant's truth did and how far
-EKF2 was from it, from PX4's own ULog (pyulog).
+EKF2 was from it, from PX4's own ULog (pyulog). The plant waits up to 1 s for each of PX4's
+replies, so the flights stay in lockstep however loaded the machine is.
 
-EKF2's heading after its in-flight magnetometer alignment (a yaw reset at about 1.5 m of
-climb, from its low-pass filtered field while the vehicle still sways) is off by up to
-~2° for some seeds and recovers only slowly (EKF2 trusts the magnetometer little); the plant
-cannot change that, so after take-off (hover, flight) the heading is held to 2.5° and the
-tilt to 1°; on the ground before arming the whole attitude to 1°.
+In flight the attitude is held to 1° of tilt and 2° of heading: EKF2 resets its heading when
+it aligns the magnetometer in flight (at about 1.5 m of the climb, from its low-pass
+filtered field while PX4 still sways the vehicle by ~2°), which leaves up to ~1.3° of yaw
+error for some seeds for a few seconds; the plant has no part in that. On the ground and in
+the hover the whole attitude is held to 1°. ``pytest -s`` prints every seed's figures.
 """
 
 from __future__ import annotations
@@ -32,6 +33,12 @@ def reports(tmp_path_factory):
     out = tmp_path_factory.mktemp("px4")
     reps = fly_checks(os.environ[ENV_BUILD], str(out), SEEDS, {ACCEPTANCE_SEED: 10.0},
                       default_hover_s=HOVER_S, jobs=2)
+    for seed, rep in reps.items():
+        print(f"px4 seed {seed}: " + (rep["error"] if "error" in rep else " ".join(
+            f"{k} " + "/".join(f"{rep['ekf'][k][p]:.2f}" for p in ("ground", "hover", "flight"))
+            for k in ("height_m", "rel_alt_m", "attitude_deg", "tilt_deg", "heading_deg"))
+            + f" hover {rep['hover_height_m'][0]:.3f}..{rep['hover_height_m'][1]:.3f} m "
+            f"tilt {rep['hover_tilt_max_deg']:.2f} deg, {rep['real_time_factor']:.2f}x"))
     yield reps
     shutil.rmtree(out, ignore_errors=True)
 
@@ -62,14 +69,16 @@ def test_ekf2_agrees_with_the_plant_truth(reports, seed):
     # GIVEN one PX4 flight on the plant of this seed WHEN EKF2's outputs in the ULog are set
     # against the truth PX4 logged beside them THEN on the ground before arming, in the
     # hover and in flight: height within 0.3 m of the truth's change since power-on,
-    # relative altitude within 0.3 m of the true height above take-off, tilt within 1°;
-    # the whole attitude within 1° on the ground, the heading within 2.5° after take-off
-    # (see the module docstring)
-    e = _report(reports, seed)["ekf"]
+    # relative altitude within 0.3 m of the true height above take-off; attitude within 1°
+    # on the ground and in the hover, tilt within 1° and heading within 2° in flight (see
+    # the module docstring); no reply of PX4's missed (the flight was in lockstep)
+    rep = _report(reports, seed)
+    e = rep["ekf"]
+    assert rep["missing_replies"] == 0
     for phase in ("ground", "hover", "flight"):
         assert e["height_m"][phase] < 0.3, (phase, e["height_m"])
         assert e["rel_alt_m"][phase] < 0.3, (phase, e["rel_alt_m"])
-        assert e["tilt_deg"][phase] < 1.0, (phase, e["tilt_deg"])
     assert e["attitude_deg"]["ground"] < 1.0, e["attitude_deg"]
-    assert e["heading_deg"]["hover"] < 2.5, e["heading_deg"]
-    assert e["heading_deg"]["flight"] < 2.5, e["heading_deg"]
+    assert e["attitude_deg"]["hover"] < 1.0, e["attitude_deg"]
+    assert e["tilt_deg"]["flight"] < 1.0, e["tilt_deg"]
+    assert e["heading_deg"]["flight"] < 2.0, e["heading_deg"]
