@@ -6,8 +6,9 @@ names a build; otherwise the part reports nothing and says why).
   land); ``px4_flight_rtf`` over the whole flight (boot, take-off, landing included);
   ``px4_tick_us`` wall µs per tick in the hover.
 * reference, measured in the same run: ``plant_250hz_tick_us``, the plant alone simulating
-  the same vehicle at 250 Hz (4 physics steps a tick), no link; ``px4_tick_ratio`` is
-  ``px4_tick_us`` over it (what PX4, the TCP round trip and the plant loop add).
+  the same vehicle in hover at 250 Hz (4 physics steps a tick, its frames built), no link;
+  ``px4_tick_ratio`` is ``px4_tick_us`` over it (what PX4, the TCP round trip and the plant
+  loop add).
 """
 
 from __future__ import annotations
@@ -22,8 +23,10 @@ def _plant_tick_us(ticks: int) -> float:
     from missions.px4_flight import px4_setup
     from plant.simulator import Simulator
 
-    sim = Simulator(px4_setup(seed=0))
-    act = ActuatorFrame(0, (0.0,) * 16, 0, 0)
+    setup = px4_setup(seed=0, start="hover", start_height_m=2.5)
+    u = setup.vehicle.hover_command()
+    sim = Simulator(setup)
+    act = ActuatorFrame(0, (u, u, u, u) + (0.0,) * 12, 128, 0)  # armed, at trim
     try:
         t0 = time.perf_counter()
         for _ in range(ticks):
