@@ -77,7 +77,7 @@ const param_spec PARAM_SPECS[PARAM_COUNT] = {
      "rad/s", "GPS velocity aiding bandwidth (0 off)"},
     {"EST_TILT_GATE", 0.07f, 0.0f, 1.5f, PARAM_FLOAT,
      "rad", "no accel fusion above this tilt (0 off)"},
-    {"EST_MAG_DECL", 0.05236f, -3.1416f, 3.1416f, PARAM_FLOAT,
+    {"EST_MAG_DECL", 0.05945f, -3.1416f, 3.1416f, PARAM_FLOAT,
      "rad", "magnetic declination"},
     {"EST_HGT_W", 1.0f, 0.1f, 20.0f, PARAM_FLOAT,
      "rad/s", "baro/accel height filter crossover"},
