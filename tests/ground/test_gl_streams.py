@@ -138,7 +138,7 @@ def test_gps_position_is_within_its_noise_of_the_plants_truth(rig):
     # GIVEN the plant's GPS fixes of a vehicle held at its start (1.5 m, origin), σ_h known
     sim = Simulator(PlantSetup())
     try:
-        sigma = sim.setup.sensors.gps_horizontal_noise_m
+        sigma = sim.gps.eph_m  # the fix's σ_h: the receiver's bias and its noise (plant.gps)
         errors = []
         for _ in range(2000):  # 2 s at 1 kHz: 20 fixes at 10 Hz
             sim.advance_held()
