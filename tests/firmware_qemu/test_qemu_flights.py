@@ -144,8 +144,8 @@ BOUNDS = {"overshoot_pp": 1.0, "rise_s": 0.005, "error_deg": 0.3}
 @pytest.mark.slow
 @pytest.mark.skipif(
     not PIL_FLIGHTS,
-    reason="QUADHIL_PIL_FLIGHTS=1 flies flight tests 1 and 2 on the emulated board (CI sets it; "
-    "at 0.05-0.3x real time they take 2-10 min)",
+    reason="QUADHIL_PIL_FLIGHTS=1 flies flight tests 1 and 2 on the emulated board (not set by "
+    ".ci/run: at 0.02-0.3x real time they take 1-12 min each)",
 )
 @pytest.mark.parametrize("name", ["flight-test-1", "flight-test-2"])
 def test_the_emulated_board_flies_the_flight_test_as_the_python_law(name, tmp_path):
