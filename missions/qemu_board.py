@@ -15,7 +15,6 @@ The toolchain (``arm-none-eabi-gcc``, newlib, ``qemu-system-arm``) comes from De
 from __future__ import annotations
 
 import contextlib
-import os
 import re
 import shutil
 import signal
@@ -24,6 +23,8 @@ import sys
 import threading
 import time
 from pathlib import Path
+
+from missions.processes import terminate
 
 REPO = Path(__file__).resolve().parents[1]
 FIRMWARE = REPO / "firmware"
@@ -181,16 +182,7 @@ class QemuBoard:
 
     def close(self, timeout_s: float = 5.0) -> None:
         """Stop QEMU: SIGTERM (it exits at once), then SIGKILL to its process group."""
-        p = self._popen
-        if p.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                p.send_signal(signal.SIGTERM)
-            try:
-                p.wait(timeout_s)
-            except subprocess.TimeoutExpired:
-                with contextlib.suppress(ProcessLookupError):
-                    os.killpg(p.pid, signal.SIGKILL)
-                p.wait(timeout_s)
+        terminate(self._popen, timeout_s)
         self._reader.join(timeout=2.0)
 
     def __enter__(self) -> QemuBoard:

@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from missions.mission_file import Mission
+from missions.processes import terminate
 
 if TYPE_CHECKING:
     from missions.metrics import Telemetry
@@ -321,19 +322,10 @@ def _stop(proc: _Proc | None, timeout_s: float = 5.0) -> int | None:
     """Stop a process we started: SIGTERM (clean stop, logs flushed), then SIGKILL."""
     if proc is None:
         return None
-    p = proc.popen
-    if p.poll() is None:
-        with contextlib.suppress(ProcessLookupError):
-            p.send_signal(signal.SIGTERM)
-        try:
-            p.wait(timeout_s)
-        except subprocess.TimeoutExpired:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(p.pid, signal.SIGKILL)
-            p.wait(timeout_s)
+    rc = terminate(proc.popen, timeout_s)
     if proc.reader is not None:
         proc.reader.join(timeout=2.0)
-    return p.returncode
+    return rc
 
 
 def _tail(proc: _Proc, n: int = 12) -> str:
