@@ -14,8 +14,11 @@ Simulator side (``SimulatorEnd``, the plant, clock master):
   an on-time answer carries the tick's time or later). Any other reply is counted
   (``stale_replies``) and never advances the clock; a second answer to the same tick is
   counted (``duplicate_replies``).
-* A missing reply: ``strict`` sends the tick's frames again every ``resend_s`` (the same
-  records; ``resent_ticks``), so a lost datagram costs time, never the flight, and raises
+* A missing reply: ``strict`` sends the tick's frames again (the same records;
+  ``resent_ticks``) after the link's retransmission timeout, at least ``resend_s``, from the
+  round trips seen so far, and again after twice as long each time (``hil_bridge.resend``:
+  a slow board is not flooded with copies), so a lost datagram costs time, never the
+  flight, and raises
   ``LockstepTimeout`` after ``reply_timeout_s`` naming the tick and the link counters;
   ``px4`` waits ``hold_timeout_s`` (10 ms, as Gazebo) then
   holds the last command (``missing_replies``), so a slow autopilot cannot deadlock it.
@@ -52,6 +55,7 @@ from hil_bridge.records import (
     GroundTruthFrame,
     SensorFrame,
 )
+from hil_bridge.resend import ResendTimer
 
 POLICIES = ("strict", "px4")
 _OTHER_MAX = 10000
@@ -79,8 +83,9 @@ class SimulatorEnd:
     policy : "strict" (our controller; a missing reply is an error) or "px4" (hold).
     reply_timeout_s : strict wait for a reply before ``LockstepTimeout`` [s].
     hold_timeout_s : px4 wait before holding the last command [s] (Gazebo: 10 ms).
-    resend_s : strict: send the current tick's frames again after this long without its
-        reply [s] (a lost datagram over UDP).
+    resend_s : strict: the shortest wait before the current tick's frames are sent again
+        without its reply [s] (a lost datagram over UDP); longer when the round trips are
+        (``hil_bridge.resend.ResendTimer``), at most ``resend_max_s`` between two sends.
     """
 
     def __init__(
@@ -90,6 +95,7 @@ class SimulatorEnd:
         reply_timeout_s: float = 2.0,
         hold_timeout_s: float = 0.01,
         resend_s: float = 0.01,
+        resend_max_s: float = 0.5,
     ):
         if policy not in POLICIES:
             raise ValueError(f"lockstep policy must be one of {POLICIES}, got {policy!r}")
@@ -100,6 +106,7 @@ class SimulatorEnd:
         if not resend_s > 0:
             raise ValueError(f"resend_s must be > 0, got {resend_s}")
         self.resend_s = resend_s
+        self.resend = ResendTimer(resend_s, max(resend_s, min(resend_max_s, reply_timeout_s)))
         self._last_sent: tuple[SensorFrame, Sequence[Any]] | None = None
         self.link = link
         self.policy = policy
@@ -230,12 +237,19 @@ class SimulatorEnd:
     def wait_reply(self) -> ActuatorFrame | None:
         """The reply to the current tick, per policy (see the module docstring); None when
         the peer is lost."""
-        waited = self.hold_timeout_s if self._lenient else self.reply_timeout_s
-        r = self.poll_reply(waited if self._lenient else min(waited, self.resend_s))
-        if r is not None:
-            return r
-        if not self._lenient:
-            r = self._resend_until(waited)
+        if self._lenient:
+            waited = self.hold_timeout_s
+            r = self.poll_reply(waited)
+            if r is not None:
+                return r
+        else:
+            waited = self.reply_timeout_s
+            first = self.resend.rto_s
+            r = self.poll_reply(first if first < waited else waited)
+            if r is not None:
+                self.resend.answered((_perf_ns() - self._sent_ns) * 1e-9)
+                return r
+            r = self._resend_until(waited, first)
             if r is not None:
                 return r
         if self._lenient and self.last_command is not None:
@@ -250,11 +264,13 @@ class SimulatorEnd:
             + (" and no earlier command to hold" if self._lenient else "")
         )
 
-    def _resend_until(self, timeout_s: float) -> ActuatorFrame | None:
-        """Strict: send the current tick's frames again every ``resend_s`` until its reply
-        comes, the peer is lost or ``timeout_s`` (counted from the first send) has passed."""
+    def _resend_until(self, timeout_s: float, waited_s: float) -> ActuatorFrame | None:
+        """Strict: send the current tick's frames again, each time after twice the wait
+        before (the first send was waited on ``waited_s``), until its reply comes, the peer
+        is lost or ``timeout_s`` (counted from the first send) has passed."""
         give_up = self._sent_ns + int(timeout_s * 1e9)
         sent_ns = self._sent_ns
+        wait = waited_s
         while not self.link.peer_lost and self._last_sent is not None:
             left = (give_up - _perf_ns()) / 1e9
             if left <= 0:
@@ -263,8 +279,10 @@ class SimulatorEnd:
             sensor, extras = self._last_sent
             self.send_tick(sensor, extras)
             self._sent_ns = sent_ns  # the round trip counts from the first send
-            r = self.poll_reply(min(left, self.resend_s))
+            wait = self.resend.backoff(wait)
+            r = self.poll_reply(min(left, wait))
             if r is not None:
+                self.resend.answered_after_resends(wait)
                 return r
         return None
 

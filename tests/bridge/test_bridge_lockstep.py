@@ -252,11 +252,14 @@ def test_strict_boot_resends_tick0_until_the_late_controller_answers():
         calls.append(k)
         return sensor(1000), (truth(1000),)
 
+    t0 = time.perf_counter()
     r = sim.boot(frames, timeout_s=5.0, resend_interval_s=0.02)
+    booted_s = time.perf_counter() - t0
     th.join(5.0)
-    # THEN tick 0's frames were sent about every 20 ms, unchanged, and answered once
+    # THEN tick 0's frames were sent every 20 ms (no faster, however late the answer came
+    # on a loaded host), unchanged, and answered once
     assert r.t_us == 1000 and sim.t_us == 1000 and sim.tick == 0 and calls == [0]
-    assert 4 <= sim.boot_frames_sent <= 20
+    assert 4 <= sim.boot_frames_sent <= booted_s / 0.02 + 2
     assert answered == [1000]
     snap = ctl.link.counters.snapshot()
     assert snap.duplicate_sensor == sim.boot_frames_sent - 1
