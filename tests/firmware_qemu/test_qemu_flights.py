@@ -37,8 +37,9 @@ class _Flood:
     self-contained, so it never swallows a plant frame: random bytes without a start marker,
     a plant HIL_SENSOR with a wrong CRC, a HIL_SENSOR from a foreign system (id 77)."""
 
-    def __init__(self, device: str, console_path):
+    def __init__(self, device: str, console_path, chunks: int = 10):
         self.device = device
+        self.chunks = chunks  # then it stops, long before the flight's counters are read
         self.console_path = console_path
         self.stop = threading.Event()
         self.bad_crc = self.foreign = 0
@@ -59,7 +60,7 @@ class _Flood:
                 break
         fd = os.open(self.device, os.O_WRONLY | os.O_NOCTTY)
         try:
-            while not self.stop.wait(0.2):
+            while self.foreign < self.chunks and not self.stop.wait(0.2):
                 junk = bytes(b for b in rng.randbytes(40) if b not in (0xFD, 0xFE))
                 bad = self._frame(1, rng)
                 bad[-1] ^= 0x5A
@@ -76,7 +77,8 @@ class _Flood:
 def test_garbage_on_the_hil_uart_is_counted_and_the_flight_goes_on(tmp_path):
     # GIVEN a short flight on the emulated board with a flood on its HIL UART from the first
     # ticks on: random bytes, frames with a wrong CRC and frames from a foreign system, every
-    # 20 ms of wall time
+    # 200 ms of wall time, 10 times (a flood still going when the board's counters are read
+    # at the end would outrun them)
     mission = _short(tmp_path, 1.0)
     flood: list[_Flood] = []
 
