@@ -150,17 +150,20 @@ BOUNDS = {"overshoot_pp": 1.0, "rise_s": 0.005, "error_deg": 0.3}
     ".ci/run: at 0.02-0.3x real time they take 1-12 min each)",
 )
 @pytest.mark.parametrize("name", ["flight-test-1", "flight-test-2"])
-def test_the_emulated_board_flies_the_flight_test_as_the_python_law(name, tmp_path):
+def test_the_emulated_board_flies_the_flight_test_as_the_host_build(name, tmp_path):
     mission = load_mission(name)
     # GIVEN the flight test flown by the firmware on the emulated Cortex-M4F over its UARTs,
     # MAVSDK setting the parameters, uploading the events and arming over the ground UART
     pil = run_on_qemu(mission, _options(tmp_path / "pil"))
-    # AND by the Python law in memory
-    mil = run_mission(
-        mission, RunOptions(out_dir=tmp_path / "mil", link="memory", progress=None, plots=False)
+    # AND by the host build of the same firmware (SIL) over a pty
+    sil = run_mission(
+        mission,
+        RunOptions(out_dir=tmp_path / "sil", gcs_url=None, progress=None, plots=False,
+                   vehicle_program="firmware"),
     )
     assert pil.ok, pil.verdict.line()
-    a, b = mil.metrics, pil.metrics
+    assert sil.ok, sil.verdict.line()
+    a, b = sil.metrics, pil.metrics
     # THEN the events the ground uploaded ran onboard: every pulse was flown
     assert len(a["steps"]) == len(b["steps"]) > 0
     # AND the figures agree within the bounds
