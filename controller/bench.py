@@ -11,7 +11,7 @@ alone in plain floats and the same law written with numpy 3-vectors.
 Figures (µs): controller_step_us (adaptation on), controller_step_p90_us,
 controller_step_baseline_us (adaptation off), controller_law_us, controller_law_numpy_us,
 controller_law_px4_us, controller_law_lee_us;
-then the ground link's (``controller.ground_link_bench``: its ``service()`` per loop pass).
+then the ground link's (``controller.vehicle.ground_link_bench``: its ``service()`` per loop pass).
 """
 
 from __future__ import annotations
@@ -22,9 +22,9 @@ import time
 
 import numpy as np
 
-from controller.baseline import PaperBaseline
-from controller.flight_core import FlightCore
-from controller.setup import VehicleSetup
+from controller.core.flight_core import FlightCore
+from controller.core.setup import VehicleSetup
+from controller.law.baseline import PaperBaseline
 from hil_bridge.records import (
     FIELDS_BARO,
     FIELDS_IMU,
@@ -123,9 +123,9 @@ def _time_law(n: int) -> tuple[float, float]:
 
 def _time_peer_laws(n: int) -> dict[str, float]:
     """Median cost of one call of each peer law on ``_law_inputs``."""
-    from controller.law_lee import LeeGeometric
-    from controller.law_px4 import Px4Cascade
-    from controller.params import DesignParams, rotor_geometry
+    from controller.law.params import DesignParams, rotor_geometry
+    from controller.peers.lee import LeeGeometric
+    from controller.peers.px4 import Px4Cascade
 
     q, w, qc, wc, wcd = _law_inputs()
     design = DesignParams()
@@ -162,7 +162,7 @@ def run(quick: bool = False) -> dict[str, float]:
         **_time_peer_laws(n // 4),
     }
     # the ground link's own figures (its service() call runs in the same loop)
-    from controller import ground_link_bench
+    from controller.vehicle import ground_link_bench
 
     figures.update(ground_link_bench.run(quick))
     return figures

@@ -2,7 +2,7 @@
 #
 #   make -C firmware            the law as a static library and as the host shared library
 #   make -C firmware test       ... and its C unit tests (law/tests/), run
-#   make -C firmware params     regenerate law/parameters.[ch] from controller/parameters.py
+#   make -C firmware params     regenerate law/parameters.[ch] from controller/core/parameters.py
 #
 # Every warning is an error; none is left off for the law. -fPIC so the same objects go into
 # the host shared library (libquadhil_law.so, loaded in-process by the MIL-vs-SIL tests and

@@ -3,7 +3,7 @@ ArduPilot's JSON physics link, driven by a ground script over MAVLink (pymavlink
 
     extra = fly_ardupilot(mission, out_dir, options)   # then the runner's usual outputs
 
-One process runs the plant (``plant.simulator_json.JsonPlantLoop``) and the ground script;
+One process runs the plant (``plant.process.simulator_json.JsonPlantLoop``) and the ground script;
 ArduCopter (``missions.ardupilot_sitl``) runs beside it with ``--speedup 100``, so lockstep
 with the plant sets the pace. The script is called on every plant tick, before the tick's
 JSON state goes back, and acts only at ticks of simulation time:
@@ -16,7 +16,7 @@ JSON state goes back, and acts only at ticks of simulation time:
 3. ``TAKEOFF_S`` after arming the mission starts: mission time 0 (plant events are shifted
    by ``TAKEOFF_S``, so they run at their mission times). A mission with attitude events
    (``roll_pulses``, ``attitude``) is flown as GUIDED attitude targets: SET_ATTITUDE_TARGET
-   with the reference q_r of the same ``controller.sequencer`` our vehicle runs, on every
+   with the reference q_r of the same ``controller.law.sequencer`` our vehicle runs, on every
    change and every 20 ms (ArduCopter drops a target after GUID_TIMEOUT), thrust 0.5 (=
    climb rate 0: ArduCopter holds the height); without them ArduCopter holds its GUIDED
    position. ``adaptation`` and ``height`` events have no ArduCopter counterpart here and
@@ -43,11 +43,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from controller import quat
-from controller.events import AttitudeStep, RollPulses
-from controller.sequencer import Sequencer
+from controller.law import quat
+from controller.law.events import AttitudeStep, RollPulses
+from controller.law.sequencer import Sequencer
 from missions.ardupilot_sitl import ArduPilotSitl, SitlError, find_build
-from plant.simulator import PLANT_LOG_COLUMNS
+from plant.physics.simulator import PLANT_LOG_COLUMNS
 
 TAKEOFF_S = 10.0
 SPEEDUP = 100.0
@@ -266,7 +266,7 @@ class GroundScript:
 def ardupilot_plant_setup(mission: Any):
     """The plant for ArduCopter: its quad-X order, on the ground, 1 kHz frames, no duration
     (the ground script ends the run), plant events shifted by ``TAKEOFF_S``."""
-    from plant.ardupilot_json import ARDUPILOT_GEOMETRY
+    from plant.process.ardupilot_json import ARDUPILOT_GEOMETRY
 
     base = mission.plant_setup()
     shift = round(TAKEOFF_S * 1e6)
@@ -298,8 +298,8 @@ def fly_ardupilot(mission: Any, out: Path, build_dir: str | None, progress: Any 
     ``flight.tlog``, ``dataflash.BIN``, ``arducopter.log``, ``ardupilot_flight.json`` in
     ``out`` and returns the runner's extra metrics. Raises SitlError / FlightError."""
     from missions.vehicle_stream import vehicle_log_from_stream
-    from plant.simulator import Simulator
-    from plant.simulator_json import JsonPlantLoop
+    from plant.physics.simulator import Simulator
+    from plant.process.simulator_json import JsonPlantLoop
 
     build = find_build(build_dir)
     workdir = out / "ardupilot"

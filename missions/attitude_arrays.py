@@ -1,7 +1,7 @@
 """Quaternion arithmetic over whole logs (N x 4 arrays), for metrics and plots.
 
 Hamilton, scalar first ``(w, x, y, z)``, body -> NED, as everywhere in quadhil. The 1 kHz
-loop uses ``controller.quat`` on plain floats; this is the vectorised twin for post-processing.
+loop uses ``controller.law.quat`` on plain floats; this is the vectorised twin for post-processing.
 """
 
 from __future__ import annotations

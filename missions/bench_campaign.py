@@ -22,7 +22,7 @@ from missions.campaign_file import load_campaign
 
 def _warm() -> None:
     import missions.runner  # noqa: F401  (the flight's imports: pybullet, the flight core)
-    import plant.simulator_link  # noqa: F401
+    import plant.process.simulator_link  # noqa: F401
 
 
 def _dask_rate(campaign, n_workers: int, out: Path) -> float:

@@ -20,8 +20,8 @@ import statistics
 import time
 
 from controller.bench import _stream, _time_steps
-from controller.c_law import CFlightCore, Stream, load
-from controller.setup import VehicleSetup
+from controller.core.c_law import CFlightCore, Stream, load
+from controller.core.setup import VehicleSetup
 from missions.firmware_build import build_law
 
 BATCH = 100

@@ -21,7 +21,7 @@ import time
 def _plant_tick_us(ticks: int) -> float:
     from hil_bridge.records import ActuatorFrame
     from missions.px4_flight import px4_setup
-    from plant.simulator import Simulator
+    from plant.physics.simulator import Simulator
 
     setup = px4_setup(seed=0, start="hover", start_height_m=2.5)
     u = setup.vehicle.hover_command()

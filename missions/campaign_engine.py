@@ -101,7 +101,7 @@ def _raise_timeout(signum, frame) -> None:
 def flight_figures(result: Any, mission: Any) -> dict[str, Any]:
     """The campaign's figures of one flight: evaluate's scorecard entry, with the hover tilt
     over the 1 s before the first roll pulse."""
-    from controller.events import RollPulses
+    from controller.law.events import RollPulses
     from missions.evaluate import score
     from missions.metrics import _window, tilt_error_deg
 

@@ -149,7 +149,7 @@ def apply_parameters(
 ) -> dict[str, Any]:
     """The base mission's tables (as ``tomllib`` reads them) with ``values`` applied; the
     events the values make are inserted at ``perturbation_t_s`` in time order."""
-    from plant.params import SensorParams, VehicleParams
+    from plant.model.params import SensorParams, VehicleParams
 
     doc = {k: (dict(v) if isinstance(v, dict) else list(v)) for k, v in base.items()}
     doc["mission"] = dict(doc.get("mission", {}))

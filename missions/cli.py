@@ -15,8 +15,8 @@ import sys
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("missions.demo", "fly the paper's two flight tests over UDP and print the tables"),
     "run": ("missions.run_cli", "fly one mission file and write logs, metrics and plots"),
-    "plant": ("plant.cli", "the simulator process: PyBullet plant serving the HIL link"),
-    "vehicle": ("controller.cli", "the vehicle process: the controller on the HIL link"),
+    "plant": ("missions.plant_cli", "the simulator process: PyBullet plant serving the HIL link"),
+    "vehicle": ("missions.vehicle_cli", "the vehicle process: the controller on the HIL link"),
     "bench": ("missions.bench", "speed figures, each beside its reference measured in the run"),
     "evaluate": ("missions.evaluate", "scenario matrix flown by each control law; scorecard"),
     "campaign": ("missions.campaign_cli", "thousands of randomized flights, local or on Dask"),

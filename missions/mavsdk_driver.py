@@ -14,7 +14,7 @@ import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from controller.events import MAV_FRAME_MISSION, MissionItemFields
+from controller.law.events import MAV_FRAME_MISSION, MissionItemFields
 
 
 def _route_mavsdk_log(path: str | os.PathLike):

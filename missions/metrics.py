@@ -178,8 +178,8 @@ def compute_metrics(
 
 
 def _attitude_metrics(tel: Telemetry, mission: Any, prefix: str) -> dict[str, Any]:
-    from controller.events import AdaptationSwitch, RollPulses
-    from plant.events import AttachPayload, DetachPayload
+    from controller.law.events import AdaptationSwitch, RollPulses
+    from plant.model.events import AttachPayload, DetachPayload
 
     t = tel.t_s
     q = tel.quat(prefix)

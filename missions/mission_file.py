@@ -2,9 +2,9 @@
 what is allowed.
 
 A mission has a ``[mission]`` table (name, duration, seed, mode, link, start ...), optional
-``[vehicle]`` (the true plant, validated by ``plant.params``), ``[sensors]`` (the plant's
+``[vehicle]`` (the true plant, validated by ``plant.model.params``), ``[sensors]`` (the plant's
 sensor models), ``[design]`` (the controller's nominal model, validated by
-``controller.params``), ``[controller]`` (parameter-table values by name, case-insensitive,
+``controller.law.params``), ``[controller]`` (parameter-table values by name, case-insensitive,
 plus ``law``), and ``[[event]]`` entries in time order. Plant events are executed by the plant,
 controller events travel to the vehicle as mission items; both at exact ticks of mission time.
 
@@ -24,7 +24,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from controller.events import (
+from controller.law.events import (
     LIMITS,
     AdaptationSwitch,
     AttitudeStep,
@@ -34,7 +34,13 @@ from controller.events import (
     decode_event,
     encode_event,
 )
-from plant.events import AttachPayload, DetachPayload, Disturbance, MotorEfficiency, PlantEvent
+from plant.model.events import (
+    AttachPayload,
+    DetachPayload,
+    Disturbance,
+    MotorEfficiency,
+    PlantEvent,
+)
 
 MODES = ("lockstep", "realtime")
 LINKS = ("udp", "tcp", "serial", "memory")
@@ -88,9 +94,9 @@ class Mission:
 
     # -- what the processes run -------------------------------------------------------
     def plant_setup(self):
-        """The ``plant.setup.PlantSetup`` of this mission."""
-        from plant.params import SensorParams, VehicleParams
-        from plant.setup import PlantSetup
+        """The ``plant.model.setup.PlantSetup`` of this mission."""
+        from plant.model.params import SensorParams, VehicleParams
+        from plant.model.setup import PlantSetup
 
         return PlantSetup(
             vehicle=VehicleParams.from_mapping(self.vehicle, source=f"{self.source} [vehicle]"),
@@ -105,10 +111,10 @@ class Mission:
         )
 
     def vehicle_setup(self):
-        """The ``controller.setup.VehicleSetup`` of this mission (controller events included,
+        """The ``controller.core.setup.VehicleSetup`` of this mission (controller events included,
         for ``quadhil vehicle --mission``; the runner sends them as mission items instead)."""
-        from controller.params import DesignParams
-        from controller.setup import VehicleSetup
+        from controller.core.setup import VehicleSetup
+        from controller.law.params import DesignParams
 
         return VehicleSetup(
             design=DesignParams.from_mapping(self.design, source=f"{self.source} [design]"),
@@ -126,7 +132,7 @@ class Mission:
 
     def to_toml(self) -> str:
         """The mission as run, every default filled in (plant, design, parameter table)."""
-        from controller.parameters import PARAM_SPECS
+        from controller.core.parameters import PARAM_SPECS
 
         plant = self.plant_setup()
         vehicle = self.vehicle_setup()
@@ -448,7 +454,7 @@ def _f32(v: float) -> float:
 
 
 def _limit(name: str) -> dict[str, Any]:
-    """``_Ctx.number``'s range of a controller event value (``controller.events.LIMITS``)."""
+    """``_Ctx.number``'s range of a controller event value (``controller.law.events.LIMITS``)."""
     lim = LIMITS[name]
     return {"lo": lim.lo, "hi": lim.hi, "lo_open": lim.lo_open}
 
@@ -466,8 +472,8 @@ def _through_the_wire(event: ControllerEvent) -> ControllerEvent:
 
 
 def _check_controller_params(values: Mapping[str, Any], source: str) -> dict[str, Any]:
-    from controller.param_table import ParamError, ParamTable
-    from controller.parameters import PARAM_SPECS
+    from controller.core.parameters import PARAM_SPECS
+    from controller.law.param_table import ParamError, ParamTable
 
     table = ParamTable(PARAM_SPECS)
     out = {}
@@ -492,7 +498,7 @@ def _site_defaults(controller: dict[str, Any], sensors: Mapping[str, Any], sourc
     """The site configuration of the autopilot follows the flying site, as a user sets it
     (PX4 takes the declination from its magnetic model): the magnetic declination and the
     ground altitude for the barometer, unless ``[controller]`` sets them."""
-    from plant.params import SensorParams
+    from plant.model.params import SensorParams
 
     try:
         site = SensorParams.from_mapping(sensors, source=f"{source} [sensors]")

@@ -28,8 +28,8 @@ REF, CMD, ACT = "0.6", "tab:red", "tab:blue"
 
 
 def _marks(ax, mission: Any) -> None:
-    from controller.events import AdaptationSwitch
-    from plant.events import AttachPayload, DetachPayload
+    from controller.law.events import AdaptationSwitch
+    from plant.model.events import AttachPayload, DetachPayload
 
     for ev in mission.controller_events:
         if isinstance(ev, AdaptationSwitch):
@@ -59,7 +59,7 @@ def _attitude(tel: Telemetry, mission: Any, path: Path) -> bool:
 
 
 def _closeup_windows(tel: Telemetry, mission: Any) -> list[tuple[str, float, float]]:
-    from controller.events import RollPulses
+    from controller.law.events import RollPulses
 
     adaptive = tel.column("adaptive") if "adaptive" in tel else np.zeros(tel.n)
     windows: dict[str, tuple[float, float]] = {}

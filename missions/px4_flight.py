@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from missions.px4_sitl import Px4Build, Px4Error, Px4Sitl
-from plant.setup import PlantSetup
+from plant.model.setup import PlantSetup
 
 Quat = tuple[float, float, float, float]
 # program(mission_t_us) -> the attitude command q_NB for that tick
@@ -169,7 +169,7 @@ class Px4Flight:
 
     def __init__(self, setup: PlantSetup, build: Px4Build, out_dir: str | Path, *,
                  progress: TextIO | None = None, plant_log: bool = True):
-        from plant.simulator import Simulator
+        from plant.physics.simulator import Simulator
 
         self.setup = setup
         self.out = Path(out_dir)
@@ -216,7 +216,7 @@ class Px4Flight:
         from hil_bridge.link import MavLink
         from hil_bridge.transport import open_transport
         from missions.mavsdk_driver import DriverError, VehicleDriver
-        from plant.simulator_link import PlantLoop
+        from plant.process.simulator_link import PlantLoop
 
         n = self.px4.claim()
         transport = open_transport(f"tcpin:127.0.0.1:{self.px4.sim_port}")
@@ -389,7 +389,7 @@ def px4_setup(base: PlantSetup | None = None, **over: Any) -> PlantSetup:
     """
     import dataclasses
 
-    from plant.params import SensorParams
+    from plant.model.params import SensorParams
 
     base = base or PlantSetup()
     values: dict[str, Any] = dict(rate_hz=250, geometry="px4_quad_x", start="ground",

@@ -38,10 +38,10 @@ class _Command:
     """The mission's command per tick: sequencer -> reference q_r -> generator q_c."""
 
     def __init__(self, mission: Mission, yaw_rad: float, dt_s: float):
-        from controller import quat
-        from controller.parameters import PARAM_SPECS
-        from controller.sequencer import Sequencer
-        from controller.trajectory import TrajectoryGenerator
+        from controller.core.parameters import PARAM_SPECS
+        from controller.law import quat
+        from controller.law.sequencer import Sequencer
+        from controller.law.trajectory import TrajectoryGenerator
 
         defaults = {s.name: s.default for s in PARAM_SPECS}
         p = {**defaults, **dict(mission.controller)}

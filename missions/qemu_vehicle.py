@@ -52,7 +52,7 @@ _ESTIMATOR = {"filter": "FC_EST_FILTER", "truth": "FC_EST_TRUTH"}
 def config_source(mission: Any) -> str:
     """The C of ``mps2_configure()`` for ``mission``: its design model, geometry, estimator,
     rate, and the HIL link timeout (5 s in lockstep, longer than the plant's strict wait)."""
-    from controller.params import DesignParams
+    from controller.law.params import DesignParams
 
     if mission.law != "paper":
         raise QemuBoardError(

@@ -178,7 +178,7 @@ def _say(options: RunOptions, text: str) -> None:
 def _fly_ardupilot(mission: Mission, out: Path, options: RunOptions) -> dict[str, Any]:
     from missions.ardupilot_flight import FlightError, fly_ardupilot
     from missions.ardupilot_sitl import SitlError
-    from plant.simulator_link import PlantRunError
+    from plant.process.simulator_link import PlantRunError
 
     try:
         return fly_ardupilot(mission, out, options.ardupilot_build, options.progress)
@@ -204,9 +204,9 @@ AUTOPILOT_CHOICES = ("none", *AUTOPILOTS)
 
 # -- in memory ----------------------------------------------------------------------------
 def _fly_in_memory(mission: Mission, out: Path, options: RunOptions) -> dict[str, Any]:
-    from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+    from controller.core.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
     from hil_bridge.ticklog import TickLog
-    from plant.simulator_link import run_memory
+    from plant.process.simulator_link import run_memory
 
     core = FlightCore(mission.vehicle_setup())
     result = core.arm()
@@ -424,7 +424,7 @@ def _firmware_finish(
 
 
 def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str, Any]:
-    from controller.parameters import PARAM_SPECS
+    from controller.core.parameters import PARAM_SPECS
     from missions.mavsdk_driver import DriverError, VehicleDriver
 
     cli = [options.python, "-m", "missions.cli"]

@@ -1,7 +1,7 @@
 """``telemetry.csv`` (DESIGN §7): the plant's truth log and the vehicle's log, joined per tick.
 
-The plant writes ``plant.csv`` (``plant.simulator.PLANT_LOG_COLUMNS``), the vehicle
-``vehicle.csv`` (``controller.flight_core.VEHICLE_LOG_COLUMNS``); both rows of a tick carry
+The plant writes ``plant.csv`` (``plant.physics.simulator.PLANT_LOG_COLUMNS``), the vehicle
+``vehicle.csv`` (``controller.core.flight_core.VEHICLE_LOG_COLUMNS``); both rows of a tick carry
 the same ``t_us``. The join keeps the ticks both ends completed from flight start on
 (``mission_t_us >= 0``), puts mission time in ``t_s``, adds the ZYX Euler angles of the
 true attitude, of the estimate, of the command q_c and of the reference q_r (the vehicle
@@ -72,7 +72,7 @@ _asin = np.frompyfunc(math.asin, 1, 1)
 
 def euler_zyx_deg_libm(q: np.ndarray) -> np.ndarray:
     """(N, 4) quaternions -> (N, 3) ZYX roll, pitch, yaw [deg], bit for bit what the flight
-    core's ``controller.quat.to_euler_zyx`` and ``math.degrees`` give for each row: the same
+    core's ``controller.law.quat.to_euler_zyx`` and ``math.degrees`` give for each row: the same
     arithmetic with the math module's atan2/asin (numpy's vectorised arctan2 and arcsin can
     differ from them in the last bit). About 2 µs a row."""
     w, x, y, z = np.moveaxis(np.asarray(q, dtype=float), -1, 0)

@@ -57,7 +57,7 @@ COLUMNS: dict[str, tuple[str, str]] = {
     **_vec("e{}_rad_s", "rad/s", "MRAC model error e = ω^m − ω (body FRD)"),
     **_vec("tau_c{}_N_m", "N m", "commanded torque τ_c after MRAC (body FRD)"),
     **_vec("tau_ach{}_N_m", "N m", "achievable torque of the design motor model (PCH, (37))"),
-    "saturation": ("bits", "allocation saturation flags (controller.allocation SAT_*)"),
+    "saturation": ("bits", "allocation saturation flags (controller.law.allocation SAT_*)"),
     **_vec("dist_t{}_N_m", "N m", "disturbance torque applied by the plant (body FRD)", "xyz"),
 }
 

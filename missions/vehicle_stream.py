@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from controller import quat
-from controller.events import AdaptationSwitch
-from controller.sequencer import Sequencer
+from controller.law import quat
+from controller.law.events import AdaptationSwitch
+from controller.law.sequencer import Sequencer
 from hil_bridge.ticklog import read_ticklog, write_csv
 from missions.telemetry import FROM_VEHICLE
 

@@ -93,7 +93,7 @@ class LinkHealth:
     @classmethod
     def from_plant_summary(cls, summary: Mapping[str, Any] | None) -> LinkHealth:
         """From the plant's ``--summary-json`` document (its ``verdict``, see
-        ``plant.simulator_link.plant_verdict``); None or no verdict: the link held."""
+        ``plant.process.simulator_link.plant_verdict``); None or no verdict: the link held."""
         v = (summary or {}).get("verdict") or {}
         if v.get("status") == LINK_LOST:
             return cls(f"plant: {v.get('reason') or 'link lost'}", v.get("t_s"))
@@ -178,4 +178,40 @@ def judge_flight(
     if aborted is not None:
         t = float(tel.t_s[-1]) if tel is not None and tel.n else None
         return FlightVerdict(ABORTED, aborted, t)
+    return FlightVerdict(OK)
+
+
+def plant_verdict(
+    result: Any, *, link_lost: str | None = None, aborted: str | None = None
+) -> FlightVerdict:
+    """The plant's verdict of a run (``result``: ``plant.process.simulator_link
+    .PlantRunResult``): what its own truth and link
+    say (it knows neither the command nor the reference, so only a fall counts as a loss of
+    control). link_lost / aborted : why the run stopped early, if it did."""
+    mt = result.mission_time_s
+    if result.link_losses:
+        return FlightVerdict(
+            LINK_LOST, f"no actuator frame for the link-loss time, rotors stopped "
+            f"({result.link_losses} time{'s' if result.link_losses > 1 else ''})",
+            result.first_link_loss_s)
+    if link_lost is not None:
+        return FlightVerdict(LINK_LOST, link_lost, mt)
+    if result.ground_hit is not None:
+        t, h = result.ground_hit
+        return FlightVerdict(LOST_CONTROL, f"came down to the ground (height {h:.3f} m) "
+                             "after having flown", t)
+    if aborted is not None:
+        return FlightVerdict(ABORTED, aborted, mt)
+    return FlightVerdict(OK)
+
+
+def vehicle_verdict(vehicle: Any) -> FlightVerdict:
+    """What the vehicle process saw (``vehicle``: ``controller.vehicle.process.Vehicle``):
+    link lost (no HIL_SENSOR for its ``link_timeout_s`` once flying), else ok (the truth is
+    the plant's)."""
+    if vehicle.first_loss_in_flight_s is not None:
+        n = vehicle.links_lost
+        return FlightVerdict(
+            LINK_LOST, f"no HIL_SENSOR for {vehicle.link_timeout_s:g} s "
+            f"({n} time{'s' if n > 1 else ''})", vehicle.first_loss_in_flight_s)
     return FlightVerdict(OK)

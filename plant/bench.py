@@ -24,10 +24,10 @@ import pybullet as pb
 
 from hil_bridge.codec import Encoder
 from hil_bridge.records import ActuatorFrame
-from plant.events import AttachPayload
-from plant.frames import enu_from_ned
-from plant.setup import PlantSetup
-from plant.simulator import Simulator
+from plant.model.events import AttachPayload
+from plant.model.frames import enu_from_ned
+from plant.model.setup import PlantSetup
+from plant.physics.simulator import Simulator
 
 
 def _commands(sim: Simulator, ticks: int) -> list[ActuatorFrame]:

@@ -1,13 +1,13 @@
 """The vehicle's view of a foreign plant writes the plant log's own format.
 
-The controller may not import the plant (tests/test_layering.py), so ``controller.vehicle``
+The controller may not import the plant (tests/test_layering.py), so ``controller.vehicle.process``
 keeps its own copy of the column names; the runner reads either file as ``plant.csv``.
 """
 
 from __future__ import annotations
 
-from controller.vehicle import OBSERVED_PLANT_COLUMNS
-from plant.simulator import PLANT_LOG_COLUMNS
+from controller.vehicle.process import OBSERVED_PLANT_COLUMNS
+from plant.physics.simulator import PLANT_LOG_COLUMNS
 
 
 def test_observed_plant_log_has_the_plant_log_columns() -> None:

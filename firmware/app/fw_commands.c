@@ -1,4 +1,4 @@
-/* COMMAND_LONG / COMMAND_INT (controller/ground_link_commands.py): every command gets a
+/* COMMAND_LONG / COMMAND_INT (controller/vehicle/ground_link_commands.py): every command gets a
  * COMMAND_ACK addressed to its sender.
  *
  * Handled: ARM_DISARM (400), DO_SET_MODE (176, from param2 = PX4 main mode and param3 = sub

@@ -1,4 +1,4 @@
-/* The ground link: what MAVSDK, QGroundControl and MAVProxy see (controller/ground_link.py).
+/* The ground link: what MAVSDK, QGroundControl and MAVProxy see (controller/vehicle/ground_link.py).
  *
  * Identity: system 1, component 1, MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4, flight modes in
  * PX4's custom-mode layout, parameters byte-wise (notes/mavsdk.md). Telemetry streams are

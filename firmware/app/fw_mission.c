@@ -1,4 +1,4 @@
-/* The MAVLink mission protocol carrying the controller events (controller/ground_link_mission.py).
+/* The MAVLink mission protocol carrying the controller events (controller/vehicle/ground_link_mission.py).
  *
  * Upload: MISSION_COUNT, then the vehicle asks for each item with MISSION_REQUEST_INT
  * (again after 0.25 s, up to 5 times, then MISSION_ACK OPERATION_CANCELLED), the ground

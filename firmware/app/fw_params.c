@@ -1,4 +1,4 @@
-/* The MAVLink parameter protocol over the flight core's table (controller/ground_link_params.py).
+/* The MAVLink parameter protocol over the flight core's table (controller/vehicle/ground_link_params.py).
  *
  * PARAM_REQUEST_LIST streams every PARAM_VALUE, a few per poll (a list never stalls the
  * loop); PARAM_REQUEST_READ answers by name (param_index -1) or by index; PARAM_SET is

@@ -1,4 +1,4 @@
-/* Ground telemetry built from the flight core's snapshot (controller/ground_link_telemetry.py).
+/* Ground telemetry built from the flight core's snapshot (controller/vehicle/ground_link_telemetry.py).
  * time_boot_ms / time_usec are the vehicle's simulation time (its clock in HIL, as PX4 in
  * SITL stamps with the lockstep clock). A builder returns 0 when the snapshot has no value
  * for its message yet: nothing is sent rather than zeros.
@@ -24,7 +24,7 @@ static uint64_t load_prev_us, load_prev_busy;
 
 static uint32_t ms(int64_t t_us) { return (uint32_t)((uint64_t)t_us / 1000u); }
 
-/* ZYX Euler angles (roll, pitch, yaw) [rad] of q_NB (controller.quat.to_euler_zyx). */
+/* ZYX Euler angles (roll, pitch, yaw) [rad] of q_NB (controller.law.quat.to_euler_zyx). */
 static void euler_zyx(const float q[4], float out[3])
 {
     float w = q[0], x = q[1], y = q[2], z = q[3];

@@ -1,5 +1,5 @@
 /* Prioritized allocation (13), (22) and the ESC map: see allocation.h (mirrors
- * controller/allocation.py). */
+ * controller/law/allocation.py). */
 #include "allocation.h"
 
 #include <math.h>

@@ -1,5 +1,5 @@
 /* Control allocation (13) with prioritized saturation (22), in thrust space (mirrors
- * controller/allocation.py): 1. roll/pitch scaled (direction kept) until a collective fits
+ * controller/law/allocation.py): 1. roll/pitch scaled (direction kept) until a collective fits
  * every rotor; 2. the collective clipped to what roll/pitch leaves; 3. yaw scaled by the
  * largest k in [0, 1] that keeps every rotor inside [f_min, f_max]. Then the ESC map.
  */

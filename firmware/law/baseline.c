@@ -1,4 +1,4 @@
-/* Baseline law (24), derived form: see baseline.h (mirrors controller/baseline.py). */
+/* Baseline law (24), derived form: see baseline.h (mirrors controller/law/baseline.py). */
 #include "baseline.h"
 
 int bl_init(bl_state *s, const float inertia_kg_m2[3], float k_q, float k_w,

@@ -1,5 +1,5 @@
 /* Baseline attitude law (paper section III-D1, eq. 24, derived form; mirrors
- * controller/baseline.py). With q_e = conj(q_c) (x) q (14), w_BC = w - R_BC w_C (16):
+ * controller/law/baseline.py). With q_e = conj(q_c) (x) q (14), w_BC = w - R_BC w_C (16):
  *   tau_b = w x J_D w + J_D (R_BC dw_C - w x (R_BC w_C) - k_q log_v q_e+ - k_w w_BC)
  * (paper_errata.md note 3: the transport term's sign is the opposite of the printed (24)).
  */

@@ -1,5 +1,5 @@
 /* Complementary filter with gyro bias, GPS aiding, heading and height: see estimator.h
- * (mirrors controller/estimator.py line by line, in float). */
+ * (mirrors controller/law/estimator.py line by line, in float). */
 #include "estimator.h"
 
 #include <math.h>

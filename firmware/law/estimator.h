@@ -1,4 +1,4 @@
-/* State estimation (mirrors controller/estimator.py): a quaternion complementary filter with
+/* State estimation (mirrors controller/law/estimator.py): a quaternion complementary filter with
  * gyro-bias estimation (Mahony, Hamel, Pflimlin 2008, eq. 48; PX4 attitude_estimator_q),
  * GPS-velocity aided tilt, magnetometer heading, and a baro + accelerometer height filter.
  * See the Python module for the equations; this is the same arithmetic in float.

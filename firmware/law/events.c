@@ -1,4 +1,4 @@
-/* Controller events <-> mission items: see events.h (mirrors controller/events.py). */
+/* Controller events <-> mission items: see events.h (mirrors controller/law/events.py). */
 #include "events.h"
 
 #include <math.h>

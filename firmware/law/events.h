@@ -1,5 +1,5 @@
 /* Controller events of a mission and their MAVLink mission-item encoding
- * (mirrors controller/events.py).
+ * (mirrors controller/law/events.py).
  *
  * Events run on the vehicle's own sequencer at an exact tick of mission time (microseconds
  * since the flight start, the first tick flown armed). On the wire each event is one

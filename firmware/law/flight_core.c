@@ -1,4 +1,4 @@
-/* The flight core: see flight_core.h (mirrors controller/flight_core.py FlightCore, the
+/* The flight core: see flight_core.h (mirrors controller/core/flight_core.py FlightCore, the
  * paper's law; line by line where the arithmetic matters, in float). */
 #include "flight_core.h"
 

@@ -1,5 +1,5 @@
 /* The flight core: one tick of the paper's controller (Fig. 2) and the vehicle's state
- * machine, in C (mirrors controller/flight_core.py FlightCore; the "paper" law only).
+ * machine, in C (mirrors controller/core/flight_core.py FlightCore; the "paper" law only).
  *
  *   HIL_SENSOR -> estimator -> sequencer (q_r, h_sp) -> trajectory generator (20)
  *              -> baseline (24) -> MRAC (32) -> height hold -> allocation (13), (22)
@@ -79,7 +79,7 @@ uint32_t fc_mode_custom(fc_mode m); /* (main << 16) | (sub << 24) */
 #define FC_EST_FILTER 0 /* complementary filter on HIL_SENSOR */
 #define FC_EST_TRUTH 1  /* HIL_STATE_QUATERNION (filter stands in when it is stale) */
 
-/* What one vehicle flies (controller/setup.py VehicleSetup without events and parameter
+/* What one vehicle flies (controller/core/setup.py VehicleSetup without events and parameter
  * overrides: load those with fc_mission_load and fc_param_set). */
 typedef struct {
     design_params design;
@@ -100,7 +100,7 @@ typedef struct {
     float thrust;
 } fc_offboard;
 
-/* A snapshot for ground telemetry (controller/vehicle_api.py VehicleTelemetry); a field with
+/* A snapshot for ground telemetry (controller/core/vehicle_api.py VehicleTelemetry); a field with
  * no value yet has its has_* flag 0. SI units, FRD/NED. */
 typedef struct {
     int64_t t_us;
@@ -137,7 +137,7 @@ typedef struct {
     uint32_t ticks, bad_sensor_frames, truth_stale_ticks, non_increasing_time, refused_gains;
 } fc_counters;
 
-/* The vehicle log row of the last tick: the columns of controller.flight_core
+/* The vehicle log row of the last tick: the columns of controller.core.flight_core
  * VEHICLE_LOG_COLUMNS after t_us and mission_t_us (names: fc_log_column(i)). */
 #define FC_LOG_N 57
 

@@ -1,4 +1,4 @@
-/* PCH motor model (37): see hedging.h (mirrors controller/hedging.py). */
+/* PCH motor model (37): see hedging.h (mirrors controller/law/hedging.py). */
 #include "hedging.h"
 
 #include <math.h>

@@ -1,4 +1,4 @@
-/* Pseudo-control hedging (37) (mirrors controller/hedging.py): the control actually achieved
+/* Pseudo-control hedging (37) (mirrors controller/law/hedging.py): the control actually achieved
  * through the DESIGN motor model, (tau*_c, F*_z) = M c_f,D (G_M(s) sqrt(f / c_f,D))^2, the lag
  * (11) integrated exactly over a tick: w <- w + (1 - exp(-dt/T_M)) (w_tar - w).
  */

@@ -1,4 +1,4 @@
-/* Height hold: see height.h (mirrors controller/height.py). */
+/* Height hold: see height.h (mirrors controller/law/height.py). */
 #include "height.h"
 
 int hgt_init(hgt_state *s, float mass_kg, float gravity_m_s2, const hgt_gains *g, float dt_s)

@@ -1,4 +1,4 @@
-/* Height hold (mirrors controller/height.py):
+/* Height hold (mirrors controller/law/height.py):
  *   v_sp = clip((k_p/k_d)(h_sp - h), +-v_max), a = k_d (v_sp - v) + k_i int(v_sp - v)
  *   F_z = m_D (g + a) / (kappa max(cos tilt, cos_min)), kappa the thrust effectiveness
  * estimated from the accelerometer; conditional integration (anti-windup).

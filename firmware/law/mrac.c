@@ -1,4 +1,4 @@
-/* MRAC augmentation (30)-(43), derived form: see mrac.h (mirrors controller/mrac.py). */
+/* MRAC augmentation (30)-(43), derived form: see mrac.h (mirrors controller/law/mrac.py). */
 #include "mrac.h"
 
 #include <math.h>

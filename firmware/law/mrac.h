@@ -1,5 +1,5 @@
 /* MRAC augmentation of the baseline (paper section III-D2, eqs. 27-43, derived form;
- * mirrors controller/mrac.py). Plant model (28): dw/dt = Theta Phi(w) + Lambda tau_c + tau_d.
+ * mirrors controller/law/mrac.py). Plant model (28): dw/dt = Theta Phi(w) + Lambda tau_c + tau_d.
  *   tau_c = Lambda^-1 [J_D^-1 tau_b - (Theta - Theta_D) Phi - tau_d]          (32), note 5
  *   dw_m/dt = -k_e e + Theta Phi + Lambda tau*_c + tau_d,  e = w_m - w       (36), notes 2, 6
  *   dTheta/dt = Proj(-G_T [Phi . e + s_T |e| (Theta - Theta_D) + k_F F n])    (35), (43), note 1

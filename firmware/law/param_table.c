@@ -1,4 +1,4 @@
-/* Parameter lookup and range checks: see param_table.h (mirrors controller/param_table.py). */
+/* Parameter lookup and range checks: see param_table.h (mirrors controller/law/param_table.py). */
 #include "parameters.h"
 
 #include <math.h>

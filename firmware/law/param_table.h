@@ -1,5 +1,5 @@
 /* The parameter table: every gain and switch by MAVLink name (mirrors
- * controller/param_table.py). The specs are generated from controller/parameters.py into
+ * controller/law/param_table.py). The specs are generated from controller/core/parameters.py into
  * parameters.c (firmware/tools/gen_params.py); the values live in the caller's storage
  * (the flight core owns one array of PARAM_COUNT floats). Names are at most 16 characters,
  * matched without regard to case; int parameters take whole numbers (booleans 0/1).

@@ -1,4 +1,4 @@
-/* The design model and rotor geometries: see params.h (mirrors controller/params.py). */
+/* The design model and rotor geometries: see params.h (mirrors controller/law/params.py). */
 #include "params.h"
 
 #include <math.h>

@@ -1,4 +1,4 @@
-/* The controller's design model (mirrors controller/params.py): J_D, c_f,D, c_m,D, T_M,D,
+/* The controller's design model (mirrors controller/law/params.py): J_D, c_f,D, c_m,D, T_M,D,
  * ESC map, rotor limits, m_D, and the rotor geometry profiles. The controller's OWN copy of
  * the vehicle: "roughly estimated" design values are a mission's [design] table.
  */

@@ -1,5 +1,5 @@
 /* Projection operator, box and ball forms: see projection.h (mirrors
- * controller/projection.py). */
+ * controller/law/projection.py). */
 #include "projection.h"
 
 #include <math.h>

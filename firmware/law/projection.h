@@ -1,5 +1,5 @@
 /* Projection operator for the adaptive laws (Lavretsky & Gibson, arXiv:1112.4232; paper
- * (35); mirrors controller/projection.py), box form per component:
+ * (35); mirrors controller/law/projection.py), box form per component:
  *   f(t) = ((1+eps)(t - c)^2 - r^2) / (eps r^2)
  *   Proj(t, y) = y (1 - f) if f > 0 and y (t - c) > 0 (0 once f >= 1), else y.
  */

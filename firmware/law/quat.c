@@ -1,4 +1,4 @@
-/* Quaternion and SO(3) math in float: see quat.h (mirrors controller/quat.py). */
+/* Quaternion and SO(3) math in float: see quat.h (mirrors controller/law/quat.py). */
 #include "quat.h"
 
 #include <math.h>

@@ -1,4 +1,4 @@
-/* Quaternion and SO(3) math in float (mirrors controller/quat.py; paper section II-A and
+/* Quaternion and SO(3) math in float (mirrors controller/law/quat.py; paper section II-A and
  * the Appendix).
  *
  * Hamilton convention, scalar first q = (w, x, y, z) = (q0, eps); q_NB rotates body (FRD)

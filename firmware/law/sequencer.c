@@ -1,4 +1,4 @@
-/* The onboard mission sequencer: see sequencer.h (mirrors controller/sequencer.py). */
+/* The onboard mission sequencer: see sequencer.h (mirrors controller/law/sequencer.py). */
 #include "sequencer.h"
 
 void seq_init(seq_state *s)

@@ -1,4 +1,4 @@
-/* The onboard mission sequencer (mirrors controller/sequencer.py): controller events at exact
+/* The onboard mission sequencer (mirrors controller/law/sequencer.py): controller events at exact
  * ticks of mission time; set points in Euler angles [rad] and height [m].
  */
 #ifndef QUADHIL_SEQUENCER_H

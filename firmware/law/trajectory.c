@@ -1,4 +1,4 @@
-/* Trajectory generator (20): see trajectory.h (mirrors controller/trajectory.py). */
+/* Trajectory generator (20): see trajectory.h (mirrors controller/law/trajectory.py). */
 #include "trajectory.h"
 
 #include <math.h>

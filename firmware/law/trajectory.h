@@ -1,4 +1,4 @@
-/* Trajectory generator (paper section III-B, eq. 20; mirrors controller/trajectory.py):
+/* Trajectory generator (paper section III-B, eq. 20; mirrors controller/law/trajectory.py):
  *   dq_c/dt = 1/2 q_c (x) (0, w_c)                                   (7)
  *   dw_c/dt = u_c = -2 w0^2 log_v(conj(q_r) (x) q_c)+ - 2 D w0 w_c - nu_h   (20), hedged
  * w_c and dw_c/dt in command-frame (C) components; the feed-forward is the unhedged u_c.

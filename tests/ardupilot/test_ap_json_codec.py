@@ -1,4 +1,4 @@
-"""ArduPilot's JSON physics protocol (``plant.ardupilot_json``): the servo packet of
+"""ArduPilot's JSON physics protocol (``plant.process.ardupilot_json``): the servo packet of
 ``SIM_JSON.h``, the state line ``SIM_JSON.cpp`` parses, frame counts, PWM -> u."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import struct
 
 import pytest
 
-from plant.ardupilot_json import (
+from plant.process.ardupilot_json import (
     BACKWARDS,
     NEW,
     PACKET_16_BYTES,

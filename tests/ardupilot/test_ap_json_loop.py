@@ -1,5 +1,6 @@
-"""The plant on the JSON link (``plant.simulator_json.JsonPlantLoop``) against a scripted SITL:
-one step per new frame, repeats answered again, bad input counted by name, quad-X signs."""
+"""The plant on the JSON link (``plant.process.simulator_json.JsonPlantLoop``) against a
+scripted SITL: one step per new frame, repeats answered again, bad input counted by name,
+quad-X signs."""
 
 from __future__ import annotations
 
@@ -9,10 +10,10 @@ import threading
 
 import pytest
 
-from plant.ardupilot_json import ARDUPILOT_GEOMETRY, encode_servo_packet
-from plant.setup import PlantSetup
-from plant.simulator import Simulator
-from plant.simulator_json import JsonPlantLoop, parse_json_url
+from plant.model.setup import PlantSetup
+from plant.physics.simulator import Simulator
+from plant.process.ardupilot_json import ARDUPILOT_GEOMETRY, encode_servo_packet
+from plant.process.simulator_json import JsonPlantLoop, parse_json_url
 
 SITL = ("127.0.0.1", 5555)  # the sender address handle() is told (no socket for these)
 IDLE = (1000,) * 16

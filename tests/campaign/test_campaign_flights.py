@@ -170,7 +170,7 @@ def test_a_worst_flight_s_mission_file_re_flies_it_alone(local_run, campaign, tm
 
 
 def test_a_flight_over_its_wall_time_limit_is_a_timed_out_row(campaign):
-    import plant.simulator_link  # noqa: F401  (imported before the clock starts)
+    import plant.process.simulator_link  # noqa: F401  (imported before the clock starts)
 
     # GIVEN a 1.3 s flight WHEN its wall-time limit is 0.2 s
     row = fly_flight(campaign.flight(1), timeout_s=0.2)

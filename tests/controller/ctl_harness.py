@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
-from controller.setup import VehicleSetup
+from controller.core.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+from controller.core.setup import VehicleSetup
 from hil_bridge import ControllerEnd, MavLink, SimulatorEnd, memory_pair
-from plant.simulator import PLANT_LOG_COLUMNS, Simulator
+from plant.physics.simulator import PLANT_LOG_COLUMNS, Simulator
 
 
 @dataclass

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from controller.allocation import SAT_ROLL_PITCH, SAT_THRUST, SAT_YAW, Allocator, EscMap
-from controller.hedging import MotorModel
-from controller.params import DesignParams, rotor_geometry
+from controller.law.allocation import SAT_ROLL_PITCH, SAT_THRUST, SAT_YAW, Allocator, EscMap
+from controller.law.hedging import MotorModel
+from controller.law.params import DesignParams, rotor_geometry
 
 D = DesignParams()
 L = D.arm_length_m / math.sqrt(2.0)

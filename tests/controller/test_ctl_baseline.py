@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from controller import quat
-from controller.baseline import PaperBaseline
-from controller.quat import HystereticSwitch
-from controller.trajectory import TrajectoryGenerator
+from controller.law import quat
+from controller.law.baseline import PaperBaseline
+from controller.law.quat import HystereticSwitch
+from controller.law.trajectory import TrajectoryGenerator
 
 J = (6.5e-3, 6.5e-3, 1.2e-2)
 KQ, KW = 300.0, 17.0

@@ -32,11 +32,11 @@ from ctl_harness import (
     window_error,
 )
 
-from controller.events import AdaptationSwitch, AttitudeStep, HeightStep, RollPulses
-from controller.params import DesignParams
-from controller.setup import VehicleSetup
-from plant.events import AttachPayload
-from plant.setup import PlantSetup
+from controller.core.setup import VehicleSetup
+from controller.law.events import AdaptationSwitch, AttitudeStep, HeightStep, RollPulses
+from controller.law.params import DesignParams
+from plant.model.events import AttachPayload
+from plant.model.setup import PlantSetup
 
 R = math.radians
 WIDTH_S, GAP_S = 0.35, 1.0

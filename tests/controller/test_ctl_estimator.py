@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from controller import estimator as est
-from controller import quat
+from controller.law import estimator as est
+from controller.law import quat
 from hil_bridge import records
 from hil_bridge.records import GpsFrame, SensorFrame
-from plant.baro import isa_altitude_m, isa_pressure_Pa
+from plant.model.baro import isa_altitude_m, isa_pressure_Pa
 
 G = 9.80665
 DT = 1e-3

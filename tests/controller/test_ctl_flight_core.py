@@ -7,15 +7,20 @@ import math
 
 import pytest
 
-from controller import flight_core as fc
-from controller import quat
-from controller.events import AdaptationSwitch, HeightStep, RollPulses
-from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
-from controller.setup import VehicleSetup
-from controller.vehicle_api import MODE_MISSION, MODE_OFFBOARD, MODE_STABILIZED, OffboardSetpoint
+from controller.core import flight_core as fc
+from controller.core.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+from controller.core.setup import VehicleSetup
+from controller.core.vehicle_api import (
+    MODE_MISSION,
+    MODE_OFFBOARD,
+    MODE_STABILIZED,
+    OffboardSetpoint,
+)
+from controller.law import quat
+from controller.law.events import AdaptationSwitch, HeightStep, RollPulses
 from hil_bridge import records
 from hil_bridge.records import ActuatorFrame, SensorFrame
-from plant.baro import isa_pressure_Pa
+from plant.model.baro import isa_pressure_Pa
 
 G = 9.80665
 M_N = (0.2163, 0.0113, 0.4332)

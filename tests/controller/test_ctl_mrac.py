@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from controller.mrac import Mrac, MracGains, regressor, smelt_petal, smelt_petal_normal
-from controller.params import DesignParams, theta_of_inertia
-from controller.projection import euler_ball, euler_box, proj_ball, proj_scalar
+from controller.law.mrac import Mrac, MracGains, regressor, smelt_petal, smelt_petal_normal
+from controller.law.params import DesignParams, theta_of_inertia
+from controller.law.projection import euler_ball, euler_box, proj_ball, proj_scalar
 
 D = DesignParams()
 DT = 1e-3
@@ -192,7 +192,7 @@ def test_each_update_is_an_euler_step_of_the_projected_rate():
     # WHEN one update runs
     m.observe(w)
     # THEN each estimate is clip(x + Δt Proj(x, rate)) with the scalar projection of
-    # controller.projection, bit for bit, and the projection did change every rate
+    # controller.law.projection, bit for bit, and the projection did change every rate
     bounds = ((-g.theta_max, g.theta_max), (g.ell_min, g.ell_max), (-g.tau_d_max, g.tau_d_max))
     got = (m.theta_hat, m.ell, m.tau_d_hat)
     for x0, rates, (lo, hi), x1 in zip(start, (r_th, r_ell, r_tau), bounds, got):

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from controller.estimator import EstimatorGains
-from controller.height import HeightGains
-from controller.mrac import MracGains
-from controller.param_table import MAX_NAME_LEN
-from controller.parameters import PARAM_SPECS, make_param_table
-from controller.params import DesignError, DesignParams, rotor_geometry
-from controller.setup import SetupError, VehicleSetup
+from controller.core.parameters import PARAM_SPECS, make_param_table
+from controller.core.setup import SetupError, VehicleSetup
+from controller.law.estimator import EstimatorGains
+from controller.law.height import HeightGains
+from controller.law.mrac import MracGains
+from controller.law.param_table import MAX_NAME_LEN
+from controller.law.params import DesignError, DesignParams, rotor_geometry
 
 
 def test_design_defaults_are_the_reference_vehicle():

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from controller import quat
+from controller.law import quat
 
 RNG_SEED = 20240611
 

@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from controller.events import AdaptationSwitch, AttitudeStep, HeightStep, RollPulses
-from controller.height import HeightGains, HeightHold
-from controller.sequencer import Sequencer
+from controller.law.events import AdaptationSwitch, AttitudeStep, HeightStep, RollPulses
+from controller.law.height import HeightGains, HeightHold
+from controller.law.sequencer import Sequencer
 
 A = math.radians(20.0)
 

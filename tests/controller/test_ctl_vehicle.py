@@ -20,8 +20,8 @@ import pytest
 from hil_bridge import MavLink, SimulatorEnd, open_transport
 from hil_bridge.records import MODE_FLAG_SAFETY_ARMED
 from hil_bridge.transport_serial import pty_pair
-from plant.setup import PlantSetup
-from plant.simulator import Simulator
+from plant.model.setup import PlantSetup
+from plant.physics.simulator import Simulator
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -232,7 +232,7 @@ def test_bad_arguments_exit_2_with_a_clear_message(args, words):
 def _args(*argv: str):
     import argparse
 
-    from controller import cli
+    from missions import vehicle_cli as cli
 
     p = argparse.ArgumentParser()
     cli.add_arguments(p)
@@ -241,7 +241,7 @@ def _args(*argv: str):
 
 def test_mission_file_feeds_the_vehicle_setup_and_flags_win():
     # GIVEN the shipped flight test 1 (rough design, controller events) and explicit flags
-    from controller import cli
+    from missions import vehicle_cli as cli
 
     setup = cli.build_setup(_args("--mission", "flight-test-1", "--estimator", "truth",
                                   "--param", "MRAC_KE=40"))
@@ -254,7 +254,7 @@ def test_mission_file_feeds_the_vehicle_setup_and_flags_win():
 
 
 def test_the_ground_links_default_to_px4s_api_and_gcs_ports():
-    from controller.cli import api_urls
+    from missions.vehicle_cli import api_urls
 
     # GIVEN no --api THEN MAVSDK's 14540 and QGroundControl's 14550, as PX4 SITL does
     assert api_urls(None) == ["udpout:127.0.0.1:14540", "udpout:127.0.0.1:14550"]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import fw_law
 import pytest
 
-from controller import c_law
+from controller.core import c_law
 from missions.firmware_build import build_law, c_compiler
 
 

@@ -1,11 +1,11 @@
 """ctypes mirrors of the C law's module records and prototypes of its module functions, for
-the per-module tests (the flight core's records are in ``controller.c_law``)."""
+the per-module tests (the flight core's records are in ``controller.core.c_law``)."""
 
 from __future__ import annotations
 
 import ctypes as C
 
-from controller.c_law import F3, F4, Design
+from controller.core.c_law import F3, F4, Design
 
 F = C.c_float
 P = C.POINTER

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from fw_law import AllocResult, AllocState, Geometry
 
-from controller.allocation import SAT_ROLL_PITCH, SAT_YAW, Allocator
-from controller.c_law import GEOMETRY, design_record
-from controller.params import DesignParams, rotor_geometry
+from controller.core.c_law import GEOMETRY, design_record
+from controller.law.allocation import SAT_ROLL_PITCH, SAT_YAW, Allocator
+from controller.law.params import DesignParams, rotor_geometry
 
 
 @pytest.fixture(scope="module", params=["paper", "px4_quad_x"])

@@ -1,5 +1,5 @@
 """Back to back, MIL vs SIL: the paper's flight tests 1 and 2 flown in memory by the Python
-flight core (controller.flight_core.FlightCore) while the C flight core (firmware/law, host
+flight core (controller.core.flight_core.FlightCore) while the C flight core (firmware/law, host
 shared library) is stepped on the very same sensor stream (HIL_SENSOR, HIL_GPS), tick by
 tick; every output of the two is compared on every tick of the whole flight.
 
@@ -34,8 +34,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller import c_law
-from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+from controller.core import c_law
+from controller.core.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
 from missions.mission_file import load_mission
 
 pytestmark = pytest.mark.slow
@@ -49,7 +49,7 @@ def _cols(*names: str) -> list[int]:
 
 def _fly(lib, name: str) -> dict:
     """Fly ``name`` in memory with the Python core; then the C core on its sensor stream."""
-    from plant.simulator_link import run_memory
+    from plant.process.simulator_link import run_memory
 
     mission = load_mission(name)
     setup = mission.vehicle_setup()

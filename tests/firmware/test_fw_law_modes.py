@@ -9,12 +9,12 @@ import dataclasses
 
 import numpy as np
 
-from controller import c_law
 from controller.bench import _stream
-from controller.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
-from controller.quat import from_euler_zyx
-from controller.setup import VehicleSetup
-from controller.vehicle_api import MODE_HOLD, MODE_OFFBOARD, OffboardSetpoint
+from controller.core import c_law
+from controller.core.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+from controller.core.setup import VehicleSetup
+from controller.core.vehicle_api import MODE_HOLD, MODE_OFFBOARD, OffboardSetpoint
+from controller.law.quat import from_euler_zyx
 from missions.mission_file import load_mission
 
 EPS = float(np.finfo(np.float32).eps)
@@ -32,7 +32,7 @@ def _thrusts(design, rows):
 
 def test_truth_estimator_flies_as_the_python_core(law_lib):
     # GIVEN the nominal pulses with the ground-truth estimator, 3.5 s (the first pulse)
-    from plant.simulator_link import run_memory
+    from plant.process.simulator_link import run_memory
 
     mission = load_mission("nominal-pulses")
     setup = dataclasses.replace(mission.vehicle_setup(), estimator="truth")

@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 from fw_law import F3, MracGainsC, MracState, fa
 
-from controller.mrac import Mrac, MracGains
-from controller.params import DesignParams
-from controller.projection import box_terms, proj_box
+from controller.law.mrac import Mrac, MracGains
+from controller.law.params import DesignParams
+from controller.law.projection import box_terms, proj_box
 
 
 def _theta(lib, j) -> tuple[float, ...]:

@@ -1,4 +1,4 @@
-"""The firmware's parameter table cannot drift from controller/parameters.py: the generated
+"""The firmware's parameter table cannot drift from controller/core/parameters.py: the generated
 C files are what the generator writes now, and the library's table (names, kinds, defaults,
 ranges as float32) is the Python table; set/get through the flight core checks ranges."""
 
@@ -9,14 +9,14 @@ import ctypes
 import numpy as np
 import pytest
 
-from controller import c_law
-from controller.parameters import PARAM_SPECS
-from controller.setup import VehicleSetup
+from controller.core import c_law
+from controller.core.parameters import PARAM_SPECS
+from controller.core.setup import VehicleSetup
 from missions.firmware_build import FIRMWARE
 
 
 def test_generated_table_is_up_to_date():
-    # GIVEN controller/parameters.py  WHEN the generator renders the C table
+    # GIVEN controller/core/parameters.py  WHEN the generator renders the C table
     import importlib.util
 
     path = FIRMWARE / "tools" / "gen_params.py"

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from fw_law import F3, F4, QuatSwitch, fa
 
-from controller import quat
-from controller.quat import HystereticSwitch
+from controller.law import quat
+from controller.law.quat import HystereticSwitch
 
 EPS32 = float(np.finfo(np.float32).eps)
 

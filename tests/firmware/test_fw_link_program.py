@@ -13,7 +13,7 @@ import time
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
-from controller.parameters import PARAM_SPECS
+from controller.core.parameters import PARAM_SPECS
 from missions import fw_vehicle
 from missions.firmware_build import c_compiler
 from missions.mavsdk_driver import VehicleDriver

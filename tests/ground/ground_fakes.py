@@ -12,11 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from controller.events import AdaptationSwitch, ControllerEvent
-from controller.param_table import ParamSpec, ParamTable
-from controller.quat import from_euler_zyx as quat_from_euler  # noqa: F401 (the tests' import)
-from controller.quat import mul, normalize
-from controller.vehicle_api import (
+from controller.core.vehicle_api import (
     MODE_HOLD,
     MODE_MISSION,
     MODE_OFFBOARD,
@@ -27,6 +23,10 @@ from controller.vehicle_api import (
     Quat,
     VehicleTelemetry,
 )
+from controller.law.events import AdaptationSwitch, ControllerEvent
+from controller.law.param_table import ParamSpec, ParamTable
+from controller.law.quat import from_euler_zyx as quat_from_euler  # noqa: F401 (the tests' import)
+from controller.law.quat import mul, normalize
 
 SPECS = (
     ParamSpec("ATT_P_ROLL", 6.5, 0.0, 40.0, "1/s", "roll attitude gain"),

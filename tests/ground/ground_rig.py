@@ -10,7 +10,7 @@ from collections.abc import Callable
 from ground_fakes import FakeVehicle
 from pymavlink.dialects.v20 import common as mav
 
-from controller.ground_link import GroundLink
+from controller.vehicle.ground_link import GroundLink
 
 GCS_SYSID, GCS_COMPID = 245, 190  # MAVSDK's identity (notes/mavsdk.md §1)
 

@@ -7,7 +7,7 @@ import threading
 import time
 from collections.abc import Callable
 
-from controller.ground_link import GroundLink
+from controller.vehicle.ground_link import GroundLink
 
 
 class VehicleThread:

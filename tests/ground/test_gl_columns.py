@@ -7,12 +7,12 @@ from pathlib import Path
 
 import pytest
 
-from controller import quat
-from controller.flight_core import VEHICLE_LOG_COLUMNS
+from controller.core.flight_core import VEHICLE_LOG_COLUMNS
+from controller.law import quat
 from hil_bridge.ticklog import TickLog, read_ticklog
 from missions.telemetry import TELEMETRY_COLUMNS, merge_logs
 from missions.telemetry_columns import COLUMNS, markdown
-from plant.simulator import PLANT_LOG_COLUMNS
+from plant.physics.simulator import PLANT_LOG_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -8,8 +8,8 @@ from ground_fakes import FakeVehicle
 from ground_rig import GCS_COMPID, GCS_SYSID, acks, command_long
 from pymavlink.dialects.v20 import common as mav
 
-from controller.events import AttitudeStep
-from controller.vehicle_api import MODE_HOLD, MODE_MISSION, MODE_OFFBOARD, FlightMode
+from controller.core.vehicle_api import MODE_HOLD, MODE_MISSION, MODE_OFFBOARD, FlightMode
+from controller.law.events import AttitudeStep
 
 NAN = math.nan
 ACCEPTED, DENIED, UNSUPPORTED = (

@@ -8,8 +8,8 @@ import pytest
 from pymavlink.dialects.v20 import common as mav
 from pymavlink.mavftp import MAVFTP
 
-from controller import ground_link_ftp as ftp
-from controller.param_table import ParamSpec, ParamTable
+from controller.law.param_table import ParamSpec, ParamTable
+from controller.vehicle import ground_link_ftp as ftp
 
 HDR = struct.Struct("<HBBBBBBI")
 

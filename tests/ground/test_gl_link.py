@@ -7,7 +7,7 @@ from ground_fakes import FakeVehicle
 from ground_rig import acks, command_long
 from pymavlink.dialects.v20 import common as mav
 
-from controller.ground_link import GroundLink
+from controller.vehicle.ground_link import GroundLink
 
 
 def test_garbage_is_counted_and_skipped(rig):

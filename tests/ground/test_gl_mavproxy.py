@@ -31,7 +31,7 @@ from ground_mavsdk import free_port
 from pymavlink.dialects.v20 import common as mav
 from test_gl_mavsdk_process import quadhil, stop
 
-from controller.parameters import make_param_table
+from controller.core.parameters import make_param_table
 from missions.mission_file import load_mission
 
 ROOT = Path(__file__).resolve().parents[2]

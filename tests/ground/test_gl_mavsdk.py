@@ -24,8 +24,8 @@ from mavsdk.plugins.param import ParamError
 from mavsdk.plugins.telemetry import FlightMode
 from mavsdk.vehicle import Vehicle
 
-from controller.events import MAV_CMD_USER_1, MAV_CMD_USER_3, MAV_FRAME_MISSION
-from controller.vehicle_api import MODE_HOLD, MODE_OFFBOARD
+from controller.core.vehicle_api import MODE_HOLD, MODE_OFFBOARD
+from controller.law.events import MAV_CMD_USER_1, MAV_CMD_USER_3, MAV_FRAME_MISSION
 
 
 @pytest.fixture(scope="module")

@@ -20,13 +20,13 @@ from mavsdk.plugins.mission_raw import MissionItem
 from mavsdk.plugins.offboard import Attitude
 from mavsdk.plugins.telemetry import FlightMode
 
-from controller.events import MAV_CMD_USER_1, MAV_CMD_USER_3, MAV_FRAME_MISSION
-from controller.flight_core import FlightCore
-from controller.ground_link_telemetry import euler_zyx
-from controller.setup import VehicleSetup
-from controller.vehicle_api import MODE_HOLD
-from plant.setup import PlantSetup
-from plant.simulator import Simulator
+from controller.core.flight_core import FlightCore
+from controller.core.setup import VehicleSetup
+from controller.core.vehicle_api import MODE_HOLD
+from controller.law.events import MAV_CMD_USER_1, MAV_CMD_USER_3, MAV_FRAME_MISSION
+from controller.vehicle.ground_link_telemetry import euler_zyx
+from plant.model.setup import PlantSetup
+from plant.physics.simulator import Simulator
 
 STEP_TOL_DEG = 1.0  # true attitude change vs the commanded change, after 1 s of settling
 EST_TOL_DEG = 0.5  # the reported estimate vs the set point the controller tracks

@@ -26,8 +26,8 @@ from mavsdk.plugins.offboard import Attitude
 from mavsdk.plugins.param import ParamError
 from mavsdk.plugins.telemetry import FlightMode
 
-from controller.events import MAV_CMD_USER_1, MAV_CMD_USER_3, MAV_FRAME_MISSION
-from controller.parameters import make_param_table
+from controller.core.parameters import make_param_table
+from controller.law.events import MAV_CMD_USER_1, MAV_CMD_USER_3, MAV_FRAME_MISSION
 
 ROOT = Path(__file__).resolve().parents[2]
 EST_TOL_DEG = 1.0  # the reported estimate vs the attitude set point, after settling
@@ -103,7 +103,7 @@ def test_mavsdk_connects_to_the_vehicle_process(vehicle):
 
 
 def test_mavsdk_lists_every_parameter_of_the_table(vehicle):
-    # GIVEN the controller's parameter table (controller.parameters)
+    # GIVEN the controller's parameter table (controller.core.parameters)
     table = make_param_table()
     # WHEN MAVSDK downloads all parameters
     got = vehicle.par.get_all_params()

@@ -1,5 +1,5 @@
 """The mission protocol: upload with checks, timeouts and retries, download, clear, current,
-MISSION_ITEM_REACHED; items are the controller events of ``controller.events``."""
+MISSION_ITEM_REACHED; items are the controller events of ``controller.law.events``."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 from ground_rig import acks, command_long
 from pymavlink.dialects.v20 import common as mav
 
-from controller.events import (
+from controller.law.events import (
     AdaptationSwitch,
     AttitudeStep,
     HeightStep,
@@ -263,7 +263,7 @@ def test_an_empty_upload_clears_the_mission(rig):
 
 
 def test_items_beyond_the_mission_files_ranges_are_refused_naming_the_parameter(rig):
-    # GIVEN items a mission file would refuse (controller.events.LIMITS, the one schema):
+    # GIVEN items a mission file would refuse (controller.law.events.LIMITS, the one schema):
     # a 1e30° roll-pulse amplitude, a 720° roll step, a 1e6 m height step
     cases = [
         ((31011, 1e30, 0.35, 2.0, 1.0, 1000, 0, 1.0), mav.MAV_MISSION_INVALID_PARAM1),

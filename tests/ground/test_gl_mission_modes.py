@@ -9,11 +9,11 @@ import pytest
 from ground_rig import acks, command_long, make_rig
 from pymavlink.dialects.v20 import common as mav
 
-from controller.events import AdaptationSwitch, HeightStep, RollPulses, encode_event
-from controller.flight_core import FlightCore
-from controller.ground_link import GroundLink
-from controller.setup import VehicleSetup
-from controller.vehicle_api import MODE_HOLD, FlightMode
+from controller.core.flight_core import FlightCore
+from controller.core.setup import VehicleSetup
+from controller.core.vehicle_api import MODE_HOLD, FlightMode
+from controller.law.events import AdaptationSwitch, HeightStep, RollPulses, encode_event
+from controller.vehicle.ground_link import GroundLink
 
 FILE_EVENTS = (
     RollPulses(2_000_000, 0.35, 350_000, 4, 1_000_000, True),

@@ -8,8 +8,8 @@ from ground_fakes import quat_from_euler
 from ground_rig import acks, command_long
 from pymavlink.dialects.v20 import common as mav
 
-from controller.events import AttitudeStep
-from controller.vehicle_api import MODE_HOLD, MODE_MISSION, MODE_OFFBOARD
+from controller.core.vehicle_api import MODE_HOLD, MODE_MISSION, MODE_OFFBOARD
+from controller.law.events import AttitudeStep
 
 
 def setpoint(mask: int, q=(1.0, 0.0, 0.0, 0.0), rates=(0.0, 0.0, 0.0), thrust=0.5):

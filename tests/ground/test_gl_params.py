@@ -9,7 +9,7 @@ import pytest
 from ground_fakes import SPECS
 from pymavlink.dialects.v20 import common as mav
 
-from controller.ground_link_params import int_to_wire, wire_to_int
+from controller.vehicle.ground_link_params import int_to_wire, wire_to_int
 
 REAL32, INT32 = mav.MAV_PARAM_TYPE_REAL32, mav.MAV_PARAM_TYPE_INT32
 

@@ -12,12 +12,12 @@ import pytest
 from ground_rig import command_long
 from pymavlink.dialects.v20 import common as mav
 
-from controller.ground_link_telemetry import DEFAULT_HOME
-from controller.vehicle_api import BatteryReading
+from controller.core.vehicle_api import BatteryReading
+from controller.vehicle.ground_link_telemetry import DEFAULT_HOME
 from hil_bridge.records import GpsFrame
-from plant.gps import project
-from plant.setup import PlantSetup
-from plant.simulator import Simulator
+from plant.model.gps import project
+from plant.model.setup import PlantSetup
+from plant.physics.simulator import Simulator
 
 # PX4 mavlink_main.cpp streams_mode_normal (the UDP GCS link), in Hz
 PX4_NORMAL_HZ = {
@@ -28,7 +28,7 @@ PX4_NORMAL_HZ = {
 
 
 def _fix(north_m: float = 0.0, east_m: float = 0.0, t_us: int = 1_000_000) -> GpsFrame:
-    from plant.gps import reproject
+    from plant.model.gps import reproject
 
     lat, lon = reproject(north_m, east_m, DEFAULT_HOME.lat_deg, DEFAULT_HOME.lon_deg)
     return GpsFrame(t_us, lat, lon, DEFAULT_HOME.alt_m + 1.5, (0.3, -0.4, 0.0), 0.5, 306.9,
@@ -138,7 +138,7 @@ def test_gps_position_is_within_its_noise_of_the_plants_truth(rig):
     # GIVEN the plant's GPS fixes of a vehicle held at its start (1.5 m, origin), σ_h known
     sim = Simulator(PlantSetup())
     try:
-        sigma = sim.gps.eph_m  # the fix's σ_h: the receiver's bias and its noise (plant.gps)
+        sigma = sim.gps.eph_m  # the fix's σ_h: the receiver's bias and its noise (plant.model.gps)
         errors = []
         for _ in range(2000):  # 2 s at 1 kHz: 20 fixes at 10 Hz
             sim.advance_held()
@@ -171,7 +171,7 @@ def test_get_home_position_is_answered_not_unsupported(rig):
 
 
 def test_autopilot_version_claims_ftp_and_nothing_unserved():
-    from controller.ground_link_telemetry import CAPABILITIES
+    from controller.vehicle.ground_link_telemetry import CAPABILITIES
 
     assert CAPABILITIES & mav.MAV_PROTOCOL_CAPABILITY_FTP
     for absent in (mav.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE,

@@ -12,8 +12,8 @@ from ground_fakes import FakeVehicle, quat_from_euler
 from ground_rig import acks, command_long
 from pymavlink.dialects.v20 import common as mav
 
-from controller.ground_link_telemetry import ESTIMATE_NAMES, euler_zyx
-from controller.vehicle_api import MODE_HOLD, MODE_STABILIZED
+from controller.core.vehicle_api import MODE_HOLD, MODE_STABILIZED
+from controller.vehicle.ground_link_telemetry import ESTIMATE_NAMES, euler_zyx
 
 F32 = 1e-6  # float32 round trip of values of order 1
 
@@ -258,7 +258,7 @@ def test_request_message_autopilot_version_advertises_bytewise_params(rig):
 
 def test_request_message_home_position_gives_the_configured_home(rig_factory):
     # GIVEN a ground link whose home is 47.5 N, 8.25 E, 400.5 m
-    from controller.ground_link_telemetry import Home
+    from controller.vehicle.ground_link_telemetry import Home
 
     rig = rig_factory(home=Home(47.5, 8.25, 400.5))
     out = rig.exchange(command_long(512, 242.0))

@@ -16,11 +16,11 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from controller.flight_core import FlightCore
-from controller.ground_link import GroundLink
-from controller.setup import VehicleSetup
-from plant.setup import PlantSetup
-from plant.simulator_link import run_memory
+from controller.core.flight_core import FlightCore
+from controller.core.setup import VehicleSetup
+from controller.vehicle.ground_link import GroundLink
+from plant.model.setup import PlantSetup
+from plant.process.simulator_link import run_memory
 
 DURATION_S = 3.0
 BIN = Path(sys.executable).parent

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from controller.events import AdaptationSwitch, RollPulses
+from controller.law.events import AdaptationSwitch, RollPulses
 from missions.attitude_arrays import angle_between_deg, euler_zyx_deg, quat_mul
 from missions.metrics import Telemetry, compute_metrics
 from missions.mission_file import Mission
-from plant.events import AttachPayload
+from plant.model.events import AttachPayload
 
 DT = 1e-3
 

@@ -7,9 +7,9 @@ import math
 import pytest
 from bad_missions import BAD
 
-from controller.events import AdaptationSwitch, RollPulses
+from controller.law.events import AdaptationSwitch, RollPulses
 from missions.mission_file import MissionError, load_mission, parse_mission, shipped_missions
-from plant.events import AttachPayload
+from plant.model.events import AttachPayload
 
 GOOD = """
 [mission]

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from controller import quat
-from controller.flight_core import VEHICLE_LOG_COLUMNS
+from controller.core.flight_core import VEHICLE_LOG_COLUMNS
+from controller.law import quat
 from hil_bridge.ticklog import TickLog, read_ticklog
 from missions.telemetry import TELEMETRY_COLUMNS, euler_zyx_deg_libm, merge_logs
-from plant.simulator import PLANT_LOG_COLUMNS
+from plant.physics.simulator import PLANT_LOG_COLUMNS
 
 
 def test_libm_euler_angles_equal_the_flight_core_conversion_bit_for_bit():
@@ -25,7 +25,7 @@ def test_libm_euler_angles_equal_the_flight_core_conversion_bit_for_bit():
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     # WHEN converted as a whole array
     got = euler_zyx_deg_libm(q)
-    # THEN every angle is exactly what controller.quat.to_euler_zyx and math.degrees give
+    # THEN every angle is exactly what controller.law.quat.to_euler_zyx and math.degrees give
     want = np.array([[math.degrees(a) for a in quat.to_euler_zyx(tuple(r))] for r in q])
     assert got.dtype == np.float64
     assert np.array_equal(got, want)

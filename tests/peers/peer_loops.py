@@ -6,7 +6,7 @@
   shows it). Euler's equation (10) by the midpoint rule over the tick, the attitude by the
   exact exponential of the mean rate.
 * ``fly_step``: the same body behind the controller's real actuator chain: prioritized
-  allocation (13), (22) (``controller.allocation``), the ESC map, a first-order lag of
+  allocation (13), (22) (``controller.law.allocation``), the ESC map, a first-order lag of
   T_M = 50 ms on rotor speed (11), thrust c_f ω² (12), the wrench through M (13); the
   reference q_r steps at t = 0 and the trajectory generator (20) makes the command. The
   collective stays at the weight (no translation is simulated). The thrust of a tick is that
@@ -23,10 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller import quat
-from controller.allocation import Allocator, EscMap
-from controller.params import DesignParams, rotor_geometry
-from controller.trajectory import TrajectoryGenerator
+from controller.law import quat
+from controller.law.allocation import Allocator, EscMap
+from controller.law.params import DesignParams, rotor_geometry
+from controller.law.trajectory import TrajectoryGenerator
 
 DESIGN = DesignParams()
 GEOMETRY = rotor_geometry("paper", DESIGN.arm_length_m)

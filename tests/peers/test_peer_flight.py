@@ -1,8 +1,8 @@
 """The peer laws inside the real flight core, flying the PyBullet plant over the in-memory link
 (tests/controller/ctl_harness.py), and their parameters beside the flight core's table.
 
-Until the laws are registered in ``controller.flight_core.LAW_FACTORIES`` (and their
-parameters in ``controller.parameters``), the tests add them to the dictionary locally with
+Until the laws are registered in ``controller.core.flight_core.LAW_FACTORIES`` (and their
+parameters in ``controller.core.parameters``), the tests add them to the dictionary locally with
 the factories below, which are the ones proposed for registration: they read the PX4_* /
 LEE_* parameters when the table has them, the dataclass defaults (the same values) otherwise.
 The PX4 law's anti-windup feedback is wired the way the flight core is asked to: the
@@ -17,15 +17,15 @@ import numpy as np
 import pytest
 from ctl_harness import fly, mean_over, roll_steps
 
-from controller import flight_core
-from controller.events import RollPulses
-from controller.law_lee import LEE_PARAM_SPECS, LeeGains, LeeGeometric, lee_gains
-from controller.law_px4 import PX4_PARAM_SPECS, Px4Cascade, Px4Gains, px4_gains
-from controller.param_table import MAX_NAME_LEN, ParamTable
-from controller.parameters import PARAM_SPECS
-from controller.setup import LAWS, VehicleSetup
-from plant.events import AttachPayload
-from plant.setup import PlantSetup
+from controller.core import flight_core
+from controller.core.parameters import PARAM_SPECS
+from controller.core.setup import LAWS, VehicleSetup
+from controller.law.events import RollPulses
+from controller.law.param_table import MAX_NAME_LEN, ParamTable
+from controller.peers.lee import LEE_PARAM_SPECS, LeeGains, LeeGeometric, lee_gains
+from controller.peers.px4 import PX4_PARAM_SPECS, Px4Cascade, Px4Gains, px4_gains
+from plant.model.events import AttachPayload
+from plant.model.setup import PlantSetup
 
 R = math.radians
 PAYLOAD_KG, PAYLOAD_AT = 0.08, (0.1237, 0.1237, 0.0)
@@ -140,8 +140,8 @@ def test_lee_holds_the_static_payload_offset(payload):
 @pytest.fixture
 def merged_params(monkeypatch):
     """The flight core's table with the peers' specs appended (as proposed for
-    controller/parameters.py), unless they are there already; the peer factories registered."""
-    from controller import parameters
+    controller/core/parameters.py), unless they are there already; the peer factories registered."""
+    from controller.core import parameters
 
     names = {s.name for s in parameters.PARAM_SPECS}
     extra = tuple(s for s in PX4_PARAM_SPECS + LEE_PARAM_SPECS if s.name not in names)

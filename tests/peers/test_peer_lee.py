@@ -1,4 +1,4 @@
-"""Lee-Leok-McClamroch geometric control (controller.law_lee): the errors e_R, e_Ω against
+"""Lee-Leok-McClamroch geometric control (controller.peers.lee): the errors e_R, e_Ω against
 hand-computed cases, the gain matching, the exact closed loop on the nominal rigid body, the
 64-pair convergence grid and the 20° step through allocation and motor lag (beside the
 paper's baseline, whose bandwidth it matches)."""
@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from peer_loops import DESIGN, fly_rigid, fly_step, grid_attitudes
 
-from controller import quat
-from controller.baseline import PaperBaseline
-from controller.law_lee import LEE_PARAM_SPECS, LeeGains, LeeGeometric, lee_gains
-from controller.trajectory import TrajectoryGenerator
+from controller.law import quat
+from controller.law.baseline import PaperBaseline
+from controller.law.trajectory import TrajectoryGenerator
+from controller.peers.lee import LEE_PARAM_SPECS, LeeGains, LeeGeometric, lee_gains
 
 R = math.radians
 J = DESIGN.inertia_kg_m2

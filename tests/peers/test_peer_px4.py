@@ -1,4 +1,4 @@
-"""PX4's cascade (controller.law_px4): the tilt-prioritized attitude P against hand-computed
+"""PX4's cascade (controller.peers.px4): the tilt-prioritized attitude P against hand-computed
 cases and PX4's own AttitudeControlTest, the rate PID's pieces (integrator, i_factor,
 anti-windup, D on the measurement, filters), the torque scaling, the 64-pair convergence grid
 on the rigid body and the 20° step through allocation and motor lag."""
@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 from peer_loops import DESIGN, GEOMETRY, fly_rigid, fly_step, grid_attitudes
 
-from controller import quat
-from controller.allocation import Allocator
-from controller.law_px4 import (
+from controller.law import quat
+from controller.law.allocation import Allocator
+from controller.law.params import DesignParams, rotor_geometry
+from controller.peers.px4 import (
     I_FACTOR_RATE_RAD_S,
     PX4_PARAM_SPECS,
     Px4AttitudeP,
@@ -26,7 +27,6 @@ from controller.law_px4 import (
     px4_gains,
     px4_normalized_torque_unit,
 )
-from controller.params import DesignParams, rotor_geometry
 
 R = math.radians
 BIG = (1000.0, 1000.0, 1000.0)
@@ -442,8 +442,8 @@ def test_authority_scaling_makes_the_same_gains_softer():
 
 def test_an_impossible_filter_cutoff_does_not_stop_the_flight_core():
     # GIVEN the PX4 law at 250 Hz WHEN the D-term cutoff is set above half the tick rate
-    from controller.flight_core import FlightCore
-    from controller.setup import VehicleSetup
+    from controller.core.flight_core import FlightCore
+    from controller.core.setup import VehicleSetup
 
     core = FlightCore(VehicleSetup(law="px4", rate_hz=250))
     before = core.law

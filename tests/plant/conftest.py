@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from plant.setup import PlantSetup
-from plant.simulator import Simulator
+from plant.model.setup import PlantSetup
+from plant.physics.simulator import Simulator
 
 
 @pytest.fixture

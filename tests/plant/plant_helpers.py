@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from hil_bridge.records import ActuatorFrame
-from plant.simulator import Simulator
+from plant.physics.simulator import Simulator
 
 ARMED = 129  # MAV_MODE_FLAG_SAFETY_ARMED | CUSTOM_MODE_ENABLED, as PX4 sends it
 DISARMED = 1

@@ -7,10 +7,10 @@ import math
 
 import pytest
 
-from plant.battery import Battery, BatteryParams, cell_ocv_V
-from plant.params import VehicleParams
-from plant.setup import PlantSetup
-from plant.simulator import Simulator
+from plant.model.battery import Battery, BatteryParams, cell_ocv_V
+from plant.model.params import VehicleParams
+from plant.model.setup import PlantSetup
+from plant.physics.simulator import Simulator
 
 V = VehicleParams()
 

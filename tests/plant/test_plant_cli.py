@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from plant import cli
-from plant.events import AttachPayload
+from missions import plant_cli as cli
+from plant.model.events import AttachPayload
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = ROOT / "missions" / "data" / "flight_test_2.toml"

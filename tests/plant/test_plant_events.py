@@ -7,20 +7,20 @@ import numpy as np
 import pytest
 from plant_helpers import actuator, fly
 
-from plant import frames
-from plant.events import (
+from plant.model import frames
+from plant.model.events import (
     AttachPayload,
     DetachPayload,
     Disturbance,
     MotorEfficiency,
     PlantEventError,
 )
-from plant.frames import BodyState
-from plant.params import VehicleParams
-from plant.payload import MassProperties, add_point_mass, vehicle_mass_properties
-from plant.setup import PlantSetup, SetupError
-from plant.simulator import PLANT_LOG_COLUMNS
-from plant.world import World
+from plant.model.frames import BodyState
+from plant.model.params import VehicleParams
+from plant.model.payload import MassProperties, add_point_mass, vehicle_mass_properties
+from plant.model.setup import PlantSetup, SetupError
+from plant.physics.simulator import PLANT_LOG_COLUMNS
+from plant.physics.world import World
 
 COL = {name: i for i, name in enumerate(PLANT_LOG_COLUMNS)}
 M_P = 0.08
@@ -165,7 +165,7 @@ def test_events_are_checked():
 def _run(seed: int, ticks: int = 1500) -> tuple[list, list]:
     events = (AttachPayload(300_000, M_P, R_P), Disturbance(500_000, (0.0, 0.01, 0.0), 200_000),
               MotorEfficiency(800_000, 3, 0.9), DetachPayload(1_200_000))
-    from plant.simulator import Simulator
+    from plant.physics.simulator import Simulator
 
     rows, sent = [], []
     with Simulator(PlantSetup(events=events, seed=seed, start="ground")) as sim:

@@ -1,4 +1,4 @@
-"""plant.frames: PyBullet ENU/FLU (x, y, z, w) <-> NED/FRD (w, x, y, z), round trips and the
+"""plant.model.frames: PyBullet ENU/FLU (x, y, z, w) <-> NED/FRD (w, x, y, z), round trips and the
 inertial-frame offset of PyBullet's base."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from plant import frames
-from plant.frames import BodyState, InertialOffset
+from plant.model import frames
+from plant.model.frames import BodyState, InertialOffset
 
 
 def _random_quat(rng: np.random.Generator) -> tuple[float, float, float, float]:

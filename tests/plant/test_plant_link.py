@@ -16,11 +16,11 @@ from hil_bridge.records import ActuatorFrame
 from hil_bridge.transport import open_transport
 from hil_bridge.transport_memory import memory_pair
 from hil_bridge.transport_serial import pty_pair
-from plant.events import AttachPayload, Disturbance
-from plant.params import VehicleParams, geometry_profile
-from plant.setup import PlantSetup
-from plant.simulator import PLANT_LOG_COLUMNS, Simulator
-from plant.simulator_link import PlantLoop, run_memory
+from plant.model.events import AttachPayload, Disturbance
+from plant.model.params import VehicleParams, geometry_profile
+from plant.model.setup import PlantSetup
+from plant.physics.simulator import PLANT_LOG_COLUMNS, Simulator
+from plant.process.simulator_link import PlantLoop, run_memory
 
 V = VehicleParams()
 U_H = V.hover_command()
@@ -160,7 +160,7 @@ def test_tcp_peer_that_leaves_mid_flight_ends_the_run_at_once(policy):
     # GIVEN the plant serving tcpin with a 10 s reply timeout WHEN the vehicle answers 200
     # ticks of a 5 s mission and then closes its connection THEN the run stops with
     # PlantRunError naming the peer's departure (not a reply timeout), well before 10 s
-    from plant.simulator_link import PlantRunError
+    from plant.process.simulator_link import PlantRunError
 
     server = open_transport("tcpin:127.0.0.1:0")
     port = server.local_address[1]

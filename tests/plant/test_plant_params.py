@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from plant.params import (
+from plant.model.params import (
     GEOMETRIES,
     ParamError,
     SensorParams,

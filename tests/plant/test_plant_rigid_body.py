@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from plant import frames
-from plant.frames import BodyState
-from plant.payload import MassProperties
-from plant.world import World
+from plant.model import frames
+from plant.model.frames import BodyState
+from plant.model.payload import MassProperties
+from plant.physics.world import World
 
 J = (5.0e-3, 7.0e-3, 1.1e-2)  # distinct moments: y is the intermediate axis
 OMEGA0 = (0.3, 10.0, 0.3)  # rad/s, near the intermediate axis
@@ -115,7 +115,7 @@ def test_angular_momentum_is_conserved_over_10_s():
 
 def test_pybullet_alone_integrates_the_gyroscopic_term_only_to_first_order():
     # GIVEN the same tumble WHEN PyBullet integrates it without our correction THEN its
-    # momentum drifts several times more than with it (why plant.world corrects it)
+    # momentum drifts several times more than with it (why plant.physics.world corrects it)
     drifts = [
         _momentum_drift(_tumbled(10.0, gyroscopic_correction=False)),
         _momentum_drift(_tumbled(10.0)),
@@ -145,7 +145,7 @@ def test_base_velocity_is_not_clamped_at_100():
 def test_gui_without_a_display_is_a_clear_error(monkeypatch):
     # GIVEN no display WHEN the GUI is asked for THEN a WorldError says so (PyBullet itself
     # would end the whole process)
-    from plant.world import WorldError
+    from plant.physics.world import WorldError
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)

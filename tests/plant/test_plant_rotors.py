@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from plant.params import VehicleParams, geometry_profile
-from plant.rotors import Rotors
+from plant.model.params import VehicleParams, geometry_profile
+from plant.model.rotors import Rotors
 
 DT = 1e-3
 

@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from plant import frames
-from plant.baro import Baro, isa_altitude_m, isa_pressure_Pa, isa_temperature_degC
-from plant.gps import EARTH_RADIUS_M, Gps, project, reproject
-from plant.imu import Imu
-from plant.mag import Mag, earth_field_N_gauss
-from plant.params import SensorParams
+from plant.model import frames
+from plant.model.baro import Baro, isa_altitude_m, isa_pressure_Pa, isa_temperature_degC
+from plant.model.gps import EARTH_RADIUS_M, Gps, project, reproject
+from plant.model.imu import Imu
+from plant.model.mag import Mag, earth_field_N_gauss
+from plant.model.params import SensorParams
 
 REST = ((0.0, 0.0, -9.80665), (0.0, 0.0, 0.0))
 

@@ -8,7 +8,7 @@
  * [design] table: what a board has compiled in), e.g. --design inertia_kg_m2=3.9e-3,3.9e-3,7.2e-3.
  * --log writes the tick log PATH.bin (hil_bridge.ticklog's binary form: a JSON header line,
  * then one little-endian float64 record per tick with the columns of
- * controller.flight_core.VEHICLE_LOG_COLUMNS), flushed every 1000 ticks so a killed run
+ * controller.core.flight_core.VEHICLE_LOG_COLUMNS), flushed every 1000 ticks so a killed run
  * leaves its rows. SIGINT / SIGTERM end the loop; the counters are then printed as one JSON
  * line on stdout (and written to --counters PATH).
  */
@@ -173,7 +173,7 @@ int main(int argc, char **argv)
             i++;
         } else if (strcmp(a, "--design") == 0) {
             if (!v || set_design(&cfg->design, v) != 0)
-                return usage("--design KEY=VALUE: a design_params field (controller/params.py "
+                return usage("--design KEY=VALUE: a design_params field (controller/law/params.py "
                              "DesignParams) and its number(s)");
             i++;
         } else if (strcmp(a, "--geometry") == 0 && v) {

@@ -1,0 +1,554 @@
+"""The plant process loop: a ``Simulator`` served over the HIL link (DESIGN §2, architecture
+§3-4), in lockstep or in real time.
+
+    loop = PlantLoop(Simulator(setup), MavLink(open_transport(url), 1, 200), policy="px4")
+    result = loop.run()                    # blocking: wait for the peer, boot, fly, stop
+
+Lockstep: until the first actuator frame the frames are sent on the wall clock with the
+vehicle held still (``SimulatorEnd.boot``: strict re-sends tick 0, px4 lets held ticks run
+at ``rate_hz``); then exactly one tick per reply. ``strict`` stops with ``LockstepTimeout``
+naming the tick when a reply does not come within ``reply_timeout_s``; ``px4`` holds the
+last command after ``hold_timeout_s`` (Gazebo's 10 ms), so a slow or silent autopilot never
+deadlocks the plant; over UDP/TCP the wait for each reply spins for up to ``spin_s`` before
+sleeping (``hil_bridge.sockets``). Real time (``hil_bridge.realtime.RealtimeSimulatorEnd``):
+ticks are paced on the wall clock, each tick is simulated with the latest actuator frame
+received before its frames went out (zero-order hold), late and missing replies are counted,
+and after ``link_loss_s`` of silence the rotors are stopped (a ``link lost`` line is
+printed).
+
+Single-threaded runs over the in-memory link interleave both ends by hand:
+``loop.send()`` (this tick's frames), the vehicle answers, ``loop.receive(0)`` (apply it);
+``run_memory`` does exactly that with a Python callable as the vehicle.
+
+``COMMAND_LONG`` SET_MESSAGE_INTERVAL (511) for HIL_STATE_QUATERNION (115) or HIL_GPS
+(113) changes that stream's rate and is acknowledged; other commands are acknowledged as
+unsupported. The ``plant.csv`` log (``PLANT_LOG_COLUMNS``) gets one row per simulated
+lockstep tick, boot ticks excluded.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, TextIO
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from hil_bridge.link import MavLink
+from hil_bridge.lockstep import LockstepTimeout, SimulatorEnd
+from hil_bridge.records import ActuatorFrame, GpsFrame, GroundTruthFrame, SensorFrame
+from hil_bridge.ticklog import TickLog
+from plant.model.setup import PlantSetup
+from plant.physics.simulator import PLANT_LOG_COLUMNS, Simulator
+
+MODES = ("lockstep", "realtime")
+AIRBORNE_M, GROUND_M = 0.2, 0.1  # missions.verdict.VerdictLimits' airborne_m and ground_m
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+_SLICE_S = 0.05
+
+
+HEARTBEAT_PERIOD_US = 1_000_000
+PLANT_HEARTBEAT = mavlink.MAVLink_heartbeat_message(
+    mavlink.MAV_TYPE_GENERIC, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
+)
+
+
+def battery_status(b) -> mavlink.MAVLink_battery_status_message:
+    """BATTERY_STATUS of a ``plant.model.battery.BatteryState``: pack voltage in cell 1 [mV] (the
+    other cells unknown), current [cA], charge used [mAh], remaining [%]."""
+    return mavlink.MAVLink_battery_status_message(
+        0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, 32767,
+        [min(65534, round(b.voltage_V * 1000.0))] + [65535] * 9,
+        min(32767, round(b.current_A * 100.0)), round(b.consumed_mAh), -1,
+        round(b.soc * 100.0),
+    )
+
+
+class PlantRunError(RuntimeError):
+    """The run could not be completed (peer lost before the end, no peer at all)."""
+
+
+@dataclass(frozen=True)
+class PlantRunResult:
+    """How a run ended.
+
+    ended : "duration" (mission time reached), "peer_lost" (the peer went away after the
+        flight started, or while no duration was set), "ticks" (``max_ticks`` reached).
+    ticks : ticks simulated with an actuator frame (logged rows); boot_ticks : held boot
+        ticks; flight_ticks : ticks after flight start.
+    sim_time_s : simulation time of the last tick; wall_time_s : wall time of the run from
+        the peer's arrival (boot included).
+    invalid_commands : non-finite motor commands seen (the motor kept its last command).
+    link_losses : real-time mode, times the link went silent for ``link_loss_s``.
+    counters : the link counters at the end (``LinkCountersSnapshot``).
+    realtime : real-time mode, the pacing statistics (``RealtimeStats``), else None.
+    first_link_loss_s : mission time [s] of the first link loss (None: none, or before
+        flight start).
+    ground_hit : (mission time [s], height [m]) when the vehicle came down to the ground
+        after having flown (None: it did not).
+    mission_time_s : mission time of the last tick (None: not armed yet).
+    """
+
+    ended: str
+    ticks: int
+    boot_ticks: int
+    flight_ticks: int
+    sim_time_s: float
+    wall_time_s: float
+    invalid_commands: int
+    link_losses: int
+    counters: Any
+    realtime: Any = None
+    first_link_loss_s: float | None = None
+    ground_hit: tuple[float, float] | None = None
+    mission_time_s: float | None = None
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("nan")
+
+
+class PlantLoop:
+    """One flight of ``sim`` over ``link``.
+
+    sim : the simulator (its setup gives rate, duration and events).
+    link : ``hil_bridge.MavLink`` on the plant's transport (sysid 1, compid 200).
+    mode : "lockstep" or "realtime".
+    policy : "strict" or "px4" (lockstep wait policy; px4 also lets the boot clock run).
+    reply_timeout_s, hold_timeout_s : see the module docstring.
+    boot_timeout_s : give up when no peer / no first reply comes within this wall time.
+    link_loss_s : real time: silence after which the rotors are stopped.
+    log_path : write ``plant.csv`` here (None: no log).
+    progress : stream for progress lines (None: quiet).
+    spin_s : lockstep, a socket transport: poll for the reply for up to this long before
+        sleeping (``hil_bridge.sockets``; 0: never spin).
+    on_tick : lockstep, called after each simulated tick (a script running in simulation
+        time, e.g. set points to a real autopilot); returning True ends the run ("stopped").
+    """
+
+    def __init__(
+        self,
+        sim: Simulator,
+        link: MavLink,
+        *,
+        mode: str = "lockstep",
+        policy: str = "strict",
+        reply_timeout_s: float = 2.0,
+        hold_timeout_s: float = 0.01,
+        boot_timeout_s: float = 60.0,
+        link_loss_s: float = 0.5,
+        log_path: str | os.PathLike | None = None,
+        progress: TextIO | None = None,
+        spin_s: float = 0.0,
+        on_tick: Callable[[], bool] | None = None,
+    ):
+        if mode not in MODES:
+            raise ValueError(f"mode = {mode!r}; allowed: {', '.join(MODES)}")
+        if not link_loss_s > 0:
+            raise ValueError(f"link_loss_s = {link_loss_s!r} must be > 0")
+        if not spin_s >= 0:
+            raise ValueError(f"spin_s = {spin_s!r} must be >= 0")
+        self.spin_s = spin_s
+        self.on_tick = on_tick
+        self.sim = sim
+        self.link = link
+        self.mode = mode
+        self.policy = policy
+        self.end = SimulatorEnd(link, policy, reply_timeout_s, hold_timeout_s)
+        self.boot_timeout_s = boot_timeout_s
+        self.link_loss_s = link_loss_s
+        self.log = TickLog(log_path, PLANT_LOG_COLUMNS) if log_path is not None else None
+        self.progress = progress
+        self.ticks = 0
+        self.boot_ticks = 0
+        self.link_losses = 0
+        self.message_intervals: dict[int, int] = {}
+        self.realtime_stats: Any = None  # RealtimeStats of a real-time run
+        self.first_link_loss_s: float | None = None
+        self.ground_hit: tuple[float, float] | None = None
+        self._airborne = False
+        self._queue = self.end.other_messages  # where non-HIL messages arrive
+        self._next_heartbeat_us = 0
+        self._last_tick_us: int | None = None  # t_us of the flight's last tick, once known
+        self._gui = sim.world.gui
+        self._t0_wall = time.perf_counter()
+        self._next_progress = self._t0_wall + 2.0
+
+    # -- frames out, messages in -----------------------------------------------------------
+    def _outgoing(self) -> tuple[SensorFrame, tuple[GpsFrame | GroundTruthFrame, ...]]:
+        sensor, gps, truth = self.sim.frames()
+        battery = self.sim.battery_sample
+        if self._last_tick_us is None and self.sim.t_start_us is not None:
+            self._last_tick_us = self._flight_end_us(self.sim)
+        if sensor.t_us == self._last_tick_us:
+            self._next_heartbeat_us = 0  # the flight's last tick: its end is in the tlog too
+        if battery is not None or sensor.t_us >= self._next_heartbeat_us:
+            # 10 Hz: a power module's BATTERY_STATUS; 1 Hz of simulation time: a HEARTBEAT,
+            # so that the HIL tlog's tools (mavsummarize) see the flight from end to end
+            extras = [x for x in (gps, truth) if x is not None]
+            if battery is not None:
+                extras.append(battery_status(battery))
+            if sensor.t_us >= self._next_heartbeat_us:
+                self._next_heartbeat_us = sensor.t_us + HEARTBEAT_PERIOD_US
+                extras.append(PLANT_HEARTBEAT)
+            return sensor, tuple(extras)
+        if gps is None:
+            return sensor, (() if truth is None else (truth,))
+        return sensor, ((gps,) if truth is None else (gps, truth))
+
+    @staticmethod
+    def _flight_end_us(sim: Simulator) -> int:
+        """t_us of the last tick of a flight started at ``sim.t_start_us`` (-1: no end)."""
+        end = sim.setup.duration_us
+        return -1 if end is None else sim.t_start_us + end - sim.dt_us
+
+    def service_messages(self) -> None:
+        """Handle the non-HIL messages received so far (SET_MESSAGE_INTERVAL ...)."""
+        queue = self._queue
+        while queue:
+            msg = queue.popleft()
+            if msg.get_type() == "COMMAND_LONG":
+                self._command(msg)
+
+    def _command(self, msg: Any) -> None:
+        if msg.command == MAV_CMD_SET_MESSAGE_INTERVAL:
+            msg_id, interval = int(msg.param1), int(msg.param2)
+            ok = self.sim.set_stream_interval(msg_id, interval)
+            if ok:
+                self.message_intervals[msg_id] = interval
+            result = mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_UNSUPPORTED
+        else:
+            result = mavlink.MAV_RESULT_UNSUPPORTED
+        self.link.send(
+            mavlink.MAVLink_command_ack_message(
+                msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+            )
+        )
+
+    # -- the interleaved single-thread API -------------------------------------------------
+    def send(self) -> bool:
+        """Send this tick's frames (and handle messages received so far)."""
+        if self._queue:
+            self.service_messages()
+        sensor, extras = self._outgoing()
+        return self.end.send_tick(sensor, extras)
+
+    def receive(self, timeout_s: float = 0.0) -> bool:
+        """Apply the reply to this tick if it came within ``timeout_s``; True if it did."""
+        act = self.end.poll_reply(timeout_s)
+        if act is None:
+            return False
+        self.apply(act)
+        return True
+
+    def apply(self, act: ActuatorFrame | None) -> None:
+        """Simulate the current tick with ``act`` (None: no command, rotors stopped)."""
+        self.sim.advance(act)
+        self.ticks += 1
+        if self.log is not None:
+            self.log.append(self.sim.truth_row())
+        if not self.ticks & 15:
+            self._watch_ground()
+            if self._gui:
+                self.sim.world.follow_camera(self.sim.state.p_N_m)
+
+    def _watch_ground(self) -> None:
+        """Note the first time the vehicle is back on the ground after having flown."""
+        h = -self.sim.state.p_N_m[2]
+        if h >= AIRBORNE_M:
+            self._airborne = True
+        elif self._airborne and h < GROUND_M and self.ground_hit is None:
+            mt = self.sim.mission_time_us
+            self.ground_hit = ((mt or 0) * 1e-6, h)
+
+    @property
+    def done(self) -> bool:
+        return self.sim.finished
+
+    # -- blocking runs ---------------------------------------------------------------------
+    def run(self, max_ticks: int | None = None) -> PlantRunResult:
+        """Serve the whole flight; returns how it ended (raises ``LockstepTimeout`` in strict
+        lockstep, ``PlantRunError`` if no peer came or it left before the flight ended)."""
+        self._t0_wall = time.perf_counter()
+        self._next_progress = self._t0_wall + 2.0
+        try:
+            self._wait_for_peer()
+            self._t0_wall = time.perf_counter()  # wall time and real-time factor from here
+            self._next_progress = self._t0_wall + 2.0
+            if self.mode == "lockstep":
+                set_spin = getattr(self.link.transport, "set_spin", None)
+                if set_spin is not None and self.spin_s:
+                    set_spin(self.spin_s)  # adaptive: off by itself while replies are slow
+                ended = self._run_lockstep(max_ticks)
+            else:
+                ended = self._run_realtime(max_ticks)
+            result = self.result(ended)  # the flight's wall time, before the log is written
+        finally:
+            self.close_log()
+        if ended == "peer_lost" and self.sim.setup.duration_s is not None:
+            raise PlantRunError(
+                f"plant: the HIL peer left after tick {self.ticks} (sim t "
+                f"{self.sim.t_us * 1e-6:.3f} s, time_usec {self.sim.t_us}) before the end of the "
+                f"mission ({self.sim.setup.duration_s} s)\n"
+                + self.link.counters.snapshot().format(self.link.transport.url)
+            )
+        return result
+
+    def result(self, ended: str) -> PlantRunResult:
+        sim = self.sim
+        flight = 0 if sim.t_start_us is None else (sim.t_us - sim.t_start_us) // sim.dt_us
+        return PlantRunResult(
+            ended=ended,
+            ticks=self.ticks,
+            boot_ticks=self.boot_ticks,
+            flight_ticks=flight,
+            sim_time_s=sim.t_us * 1e-6,
+            wall_time_s=time.perf_counter() - self._t0_wall,
+            invalid_commands=sim.rotors.invalid_commands,
+            link_losses=self.link_losses,
+            counters=self.link.counters.snapshot(),
+            realtime=self.realtime_stats,
+            first_link_loss_s=self.first_link_loss_s,
+            ground_hit=self.ground_hit,
+            mission_time_s=None if sim.mission_time_us is None else sim.mission_time_us * 1e-6,
+        )
+
+    def close_log(self) -> None:
+        if self.log is not None:
+            self.log.close()
+
+    def _say(self, text: str) -> None:
+        if self.progress is not None:
+            print(text, file=self.progress, flush=True)
+
+    def _progress(self) -> None:
+        now = time.perf_counter()
+        if self.progress is None or now < self._next_progress:
+            return
+        self._next_progress = now + 2.0
+        sim = self.sim
+        mt = sim.mission_time_us
+        rtf = sim.t_us * 1e-6 / (now - self._t0_wall)
+        where = "waiting for arming" if mt is None else f"mission t {mt * 1e-6:8.2f} s"
+        self._say(f"plant: {where}, sim t {sim.t_us * 1e-6:8.2f} s, {self.ticks} ticks, "
+                  f"{rtf:5.2f}x real time")
+
+    def _wait_for_peer(self) -> None:
+        transport = self.link.transport
+        if getattr(transport, "peer", None) is not None:
+            return
+        bound = getattr(transport, "local_address", None)
+        where = f" (listening on {bound[0]}:{bound[1]})" if bound else ""
+        self._say(f"plant: waiting for the HIL peer on {transport.url}{where} ...")
+        give_up = time.perf_counter() + self.boot_timeout_s
+        while transport.peer is None:
+            if time.perf_counter() > give_up:
+                raise PlantRunError(
+                    f"plant: no HIL peer on {transport.url} within {self.boot_timeout_s} s"
+                )
+            self.end.poll_reply(_SLICE_S)  # accepts / reads; routes HEARTBEAT etc.
+        self._say(f"plant: HIL peer {transport.peer} on {transport.url}")
+
+    def _boot_frames(self, k: int):
+        if k > 0:
+            self.sim.advance_held()
+            self.boot_ticks += 1
+        if self._queue:
+            self.service_messages()
+        return self._outgoing()
+
+    def _run_lockstep(self, max_ticks: int | None) -> str:
+        end = self.end
+        sim = self.sim
+        first = end.boot(self._boot_frames, rate_hz=sim.setup.rate_hz,
+                         timeout_s=self.boot_timeout_s)
+        self.apply(first)
+        link = self.link
+        generation = link.generation
+        on_tick = self.on_tick
+        while True:
+            if on_tick is not None and on_tick():
+                return "stopped"
+            if sim.finished:
+                return "duration"
+            if max_ticks is not None and self.ticks >= max_ticks:
+                return "ticks"
+            if end.peer_lost:
+                return "peer_lost"
+            self.send()
+            act = end.wait_reply()
+            if act is None:
+                return "peer_lost"
+            if link.generation != generation:
+                raise PlantRunError(
+                    f"plant: a new HIL peer {link.transport.peer} took over after tick "
+                    f"{self.ticks} (sim t {sim.t_us * 1e-6:.3f} s): a lockstep flight cannot "
+                    "go on with another vehicle")
+            self.apply(act)
+            if not self.ticks & 255:
+                self._progress()
+
+    def _link_lost(self) -> None:
+        sim = self.sim
+        if self.first_link_loss_s is None and sim.mission_time_us is not None:
+            self.first_link_loss_s = sim.mission_time_us * 1e-6
+        self._say(f"plant: link lost at sim t {sim.t_us * 1e-6:.3f} s (no actuator frame for "
+                  f"{self.link_loss_s} s): rotors stopped")
+
+    def _run_realtime(self, max_ticks: int | None) -> str:
+        """Wall-clock ticks through ``RealtimeSimulatorEnd``: each tick's frames go out at
+        its deadline and the tick is simulated at once with the latest command received
+        before it (causal zero-order hold); held still until the first command; rotors
+        stopped while the link is lost."""
+        from hil_bridge.realtime import RealtimeSimulatorEnd
+
+        sim = self.sim
+        rt = RealtimeSimulatorEnd(
+            self.link, sim.setup.rate_hz, policy=self.policy,
+            silence_timeout_s=self.link_loss_s,
+            on_link_lost=self._link_lost,
+            on_link_restored=lambda: self._say(
+                f"plant: link back at sim t {sim.t_us * 1e-6:.3f} s"),
+        )
+        rt.other_messages.extend(self.end.other_messages)  # heard while waiting for the peer
+        self.end.other_messages.clear()
+        self._queue = rt.other_messages
+        rt.start()
+        try:
+            while True:
+                if sim.finished:
+                    return "duration"
+                if max_ticks is not None and self.ticks >= max_ticks:
+                    return "ticks"
+                if rt.latest is not None and self.link.peer_lost:
+                    return "peer_lost"
+                if self._queue:
+                    self.service_messages()
+                sensor, extras = self._outgoing()
+                act = rt.step(sensor, extras)
+                if rt.latest is None:
+                    sim.advance_held()  # boot: held still until the first actuator frame
+                    self.boot_ticks += 1
+                    if time.perf_counter() - self._t0_wall > self.boot_timeout_s:
+                        raise PlantRunError(
+                            f"plant: no HIL_ACTUATOR_CONTROLS within {self.boot_timeout_s} s "
+                            f"({self.boot_ticks} held ticks sent)\n"
+                            + self.link.counters.snapshot().format(self.link.transport.url)
+                        )
+                    continue
+                self.apply(act)  # None while the link is lost: rotors stopped
+                if not self.ticks & 255:
+                    self._progress()
+        finally:
+            stats = rt.finish()
+            self.link_losses = stats.link_losses
+            self.realtime_stats = stats
+
+
+def run_memory(
+    setup: PlantSetup,
+    answer: Callable[[SensorFrame, GroundTruthFrame | None, GpsFrame | None], ActuatorFrame],
+    *,
+    max_ticks: int | None = None,
+    log_path: str | os.PathLike | None = None,
+    tlog_path: str | os.PathLike | None = None,
+    signing: Any = None,
+) -> PlantRunResult:
+    """Fly ``setup`` against ``answer`` over the in-memory link, in one thread, through the
+    very same MAVLink bytes as a networked run (strict lockstep).
+
+    answer(sensor, latest_truth, latest_gps) -> ActuatorFrame : the vehicle; called once per
+        sensor frame, must answer that frame's ``t_us``.
+    max_ticks : stop after this many ticks (needed when the setup has no duration).
+    """
+    from hil_bridge.lockstep import ControllerEnd
+    from hil_bridge.transport_memory import memory_pair
+
+    if setup.duration_s is None and max_ticks is None:
+        raise ValueError("run_memory: give the setup a duration_s or pass max_ticks")
+    a, b = memory_pair("plant")
+    plant_link = MavLink(a, 1, 200, signing=signing, tlog_path=tlog_path)
+    vehicle_link = MavLink(b, 1, 1, signing=signing)
+    ctl = ControllerEnd(vehicle_link, heartbeat=None)
+    sim = Simulator(setup)
+    loop = PlantLoop(sim, plant_link, log_path=log_path)
+    try:
+        while not loop.done and (max_ticks is None or loop.ticks < max_ticks):
+            loop.send()
+            sensor = ctl.poll(0.0)
+            if sensor is None:
+                raise PlantRunError(f"run_memory: the vehicle end got no sensor frame at tick "
+                                    f"{loop.end.tick}")
+            ctl.answer(answer(sensor, ctl.latest_truth, ctl.latest_gps))
+            if not loop.receive(0.0):
+                raise LockstepTimeout(
+                    f"run_memory: no reply to tick {loop.end.tick} (time_usec {loop.end.t_us})",
+                    tick=loop.end.tick, t_us=loop.end.t_us,
+                    counters=plant_link.counters.snapshot(),
+                )
+        return loop.result("duration" if loop.done else "ticks")
+    finally:
+        loop.close_log()
+        sim.close()
+        plant_link.close()
+        vehicle_link.close()
+
+
+def print_summary(result: PlantRunResult, url: str, stream: TextIO = sys.stderr) -> None:
+    """The end-of-run lines: how it ended, ticks, times, real-time factor, link counters."""
+    print(
+        f"plant: ended ({result.ended}) after {result.ticks} ticks "
+        f"({result.flight_ticks} in flight, {result.boot_ticks} boot), sim t "
+        f"{result.sim_time_s:.3f} s in {result.wall_time_s:.2f} s wall "
+        f"({result.real_time_factor:.2f}x real time)"
+        + (f", {result.invalid_commands} invalid motor commands" if result.invalid_commands
+           else "")
+        + (f", link lost {result.link_losses} times" if result.link_losses else ""),
+        file=stream,
+    )
+    rt = result.realtime
+    if rt is not None:
+        print(f"plant: real-time pacing: {rt.ticks} ticks, {rt.late_ticks} late (max "
+              f"{rt.max_lateness_us:.0f} µs), {rt.resyncs} resyncs, wake error p99 "
+              f"{rt.wake_error_p99_us:.0f} µs", file=stream)
+    print(result.counters.format(url), file=stream, flush=True)
+
+
+def write_summary_json(result: PlantRunResult, path: str | os.PathLike, verdict: Any) -> None:
+    """The run's end as JSON: how it ended, ticks, times, real-time factor, link counters,
+    (real time) the pacing statistics, the verdict (the caller's, a record with ``as_dict()``:
+    ``missions.verdict.plant_verdict``; key ``verdict``) and
+    the process's peak resident memory so far (``peak_rss_mb``, ``hil_bridge.peak_rss``);
+    NaN becomes null."""
+    import dataclasses
+    import json
+    import math
+
+    from hil_bridge.peak_rss import peak_rss_mb
+
+    def clean(value: Any) -> Any:
+        if isinstance(value, float):
+            return value if math.isfinite(value) else None
+        if isinstance(value, dict):
+            return {k: clean(v) for k, v in value.items()}
+        return value
+
+    doc = {
+        "ended": result.ended, "ticks": result.ticks, "boot_ticks": result.boot_ticks,
+        "flight_ticks": result.flight_ticks, "sim_time_s": result.sim_time_s,
+        "wall_time_s": result.wall_time_s, "real_time_factor": result.real_time_factor,
+        "invalid_commands": result.invalid_commands, "link_losses": result.link_losses,
+        "counters": result.counters.as_dict(),
+        "realtime": dataclasses.asdict(result.realtime) if result.realtime is not None
+        else None,
+        "first_link_loss_s": result.first_link_loss_s,
+        "ground_hit": list(result.ground_hit) if result.ground_hit else None,
+        "verdict": verdict.as_dict(),
+        "peak_rss_mb": peak_rss_mb(),
+    }
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump(clean(doc), f, indent=2)
+        f.write("\n")
