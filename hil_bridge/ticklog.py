@@ -5,13 +5,17 @@ float64 record (one precompiled ``struct.Struct``: 0.7 µs for 60 values, a thir
 extending an ``array`` costs); every ``flush_every`` rows the records are appended to
 ``<path>.bin`` (a one-line JSON header with the column names, then the fixed-size records)
 and flushed, so a run killed with SIGKILL leaves every row up to the last flush, in whole
-records. ``close()`` writes the CSV ``path`` from it (shortest exact ``repr`` of each value,
-integral values without ``.0``) and removes the binary file: two identical runs give
-byte-identical CSV files.
+records. ``close()`` turns it into the form ``path`` names and removes the binary file:
 
-Formatting a row of 30-60 floats as text costs 15-35 µs in CPython, more than the whole plant
-tick; that is why the text is written after the flight, not in the loop.
-``read_ticklog(path)`` reads either form (the CSV, or the binary a killed run left).
+* ``*.parquet``: Apache Parquet (``hil_bridge.tables``), one float64 column per name, the
+  values exactly; read directly by pyarrow, pandas, polars, DuckDB, MATLAB's ``parquetread``.
+* anything else (``*.csv``): CSV, each value as the shortest text that reads back to the
+  same float (integral values without ``.0``), written by Arrow's C++ CSV writer.
+
+Two identical runs give byte-identical files of either form. Formatting a row of 30-60 floats
+as text in Python costs 15-35 µs, more than the whole plant tick; that is why nothing is
+formatted in the loop. ``read_ticklog(path)`` reads any form of a log: the file named, the
+other form of the same log (``x.csv`` <-> ``x.parquet``), or the binary a killed run left.
 """
 
 from __future__ import annotations
@@ -19,18 +23,21 @@ from __future__ import annotations
 import json
 import os
 import struct
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from hil_bridge import tables
+
 _MAGIC = "quadhil-ticklog-1"
+_BLOCK_ROWS = tables.BLOCK_ROWS  # rows converted at a time: memory bounded by the block
 
 
 class TickLog:
     """Append-only per-tick log with a fixed header.
 
-    path : the CSV to produce; the flight writes ``<path>.bin`` meanwhile.
+    path : the file to produce (``.parquet``: Parquet; else CSV); ``<path>.bin`` meanwhile.
     columns : names of the columns (the first is usually ``t_us``).
     flush_every : rows buffered before a write (1000 ticks = 1 s at 1 kHz).
     Values must be numbers (bool, int, float, numpy scalars); ints are exact up to 2**53.
@@ -79,13 +86,15 @@ class TickLog:
         records.clear()
 
     def close(self) -> None:
-        """Flush, then write the CSV and remove the binary file."""
+        """Flush, then write ``path`` (Parquet or CSV) and remove the binary file."""
         if self._closed:
             return
         self.flush()
         self._file.close()
         self._closed = True
-        _csv_from_bin(self.bin_path, self.path)
+        with open(self.bin_path, "rb") as src:
+            columns = _bin_header(src, self.bin_path)
+            tables.write_blocks(self.path, columns, _bin_blocks(src, len(columns)))
         self.bin_path.unlink()
 
     def __enter__(self) -> TickLog:
@@ -95,25 +104,14 @@ class TickLog:
         self.close()
 
 
-def _fmt(v: float) -> str:
-    s = float.__repr__(v)
-    return s[:-2] if s.endswith(".0") else s
-
-
-_BLOCK_ROWS = 5000  # rows formatted at a time: a long log never becomes all Python objects
-
-
-def _write_rows(f, data: np.ndarray) -> None:
-    for start in range(0, len(data), _BLOCK_ROWS):
-        rows = data[start : start + _BLOCK_ROWS].tolist()
-        f.write("\n".join([",".join(map(_fmt, row)) for row in rows]) + "\n")
-
-
 def write_csv(path: str | os.PathLike, columns: Sequence[str], data: np.ndarray) -> None:
     """Rows of ``data`` (N x len(columns)) as CSV, exact and deterministic."""
-    with open(path, "w", encoding="ascii", newline="\n") as f:
-        f.write(",".join(columns) + "\n")
-        _write_rows(f, data)
+    tables.write_blocks(Path(path), columns, [np.asarray(data, dtype=float)], form="csv")
+
+
+def write_log(path: str | os.PathLike, columns: Sequence[str], data: np.ndarray) -> None:
+    """Rows of ``data`` in the form ``path`` names (``.parquet``: Parquet; else CSV)."""
+    tables.write_blocks(Path(path), columns, [np.asarray(data, dtype=float)])
 
 
 def _bin_header(f, path: Path) -> list[str]:
@@ -123,43 +121,42 @@ def _bin_header(f, path: Path) -> list[str]:
     return header["columns"]
 
 
-def _csv_from_bin(bin_path: Path, csv_path: Path) -> None:
-    """The CSV of a binary log, read and written block by block (memory bounded by the
-    block, whatever the flight's length); a partial last record is left out."""
-    with open(bin_path, "rb") as src, open(csv_path, "w", encoding="ascii", newline="\n") as f:
-        columns = _bin_header(src, bin_path)
-        f.write(",".join(columns) + "\n")
-        record = 8 * len(columns)
-        while True:
-            raw = src.read(record * _BLOCK_ROWS)
-            whole = len(raw) // record * record
-            if whole:
-                _write_rows(f, np.frombuffer(raw[:whole], dtype="<f8").reshape(-1, len(columns)))
-            if len(raw) < record * _BLOCK_ROWS:
-                break
+def _bin_blocks(src, n: int) -> Iterator[np.ndarray]:
+    """The records after the header, ``_BLOCK_ROWS`` at a time; a partial last one left out."""
+    record = 8 * n
+    while True:
+        raw = src.read(record * _BLOCK_ROWS)
+        whole = len(raw) // record * record
+        if whole:
+            yield np.frombuffer(raw[:whole], dtype="<f8").reshape(-1, n)
+        if len(raw) < record * _BLOCK_ROWS:
+            return
 
 
 def _read_bin(path: Path) -> tuple[list[str], np.ndarray]:
     with open(path, "rb") as f:
         columns = _bin_header(f, path)
-        raw = f.read()
-    n = len(columns)
-    whole = len(raw) // (8 * n) * (8 * n)  # a killed writer may leave a partial record
-    data = np.frombuffer(raw[:whole], dtype="<f8").reshape(-1, n)
+        blocks = list(_bin_blocks(f, len(columns)))
+    data = np.concatenate(blocks) if blocks else np.empty((0, len(columns)))
     return columns, data
 
 
-def read_ticklog(path: str | os.PathLike) -> tuple[list[str], np.ndarray]:
-    """(columns, N x len(columns) float array) of a tick log: its CSV, or, when the run was
-    killed before it could write one, the binary ``<path>.bin`` up to the last whole row."""
+def log_forms(path: str | os.PathLike) -> list[Path]:
+    """Where a tick log named ``path`` may be, in the order read: the file, its other form
+    (``.csv`` <-> ``.parquet``), then the binary of either that a killed run left."""
     path = Path(path)
-    if path.is_file():
-        with open(path, encoding="ascii") as f:
-            columns = f.readline().strip().split(",")
-            rows = [line.split(",") for line in f.read().splitlines()]
-        rows = [r for r in rows if len(r) == len(columns)]
-        return columns, np.array(rows, dtype=float).reshape(-1, len(columns))
-    binary = path.with_name(path.name + ".bin")
-    if binary.is_file():
-        return _read_bin(binary)
-    raise FileNotFoundError(f"{path}: no tick log (nor {binary.name})")
+    other = path.with_suffix(".csv" if path.suffix == ".parquet" else ".parquet")
+    return [path, other, *(p.with_name(p.name + ".bin") for p in (path, other))]
+
+
+def read_ticklog(path: str | os.PathLike) -> tuple[list[str], np.ndarray]:
+    """(columns, N x len(columns) float array) of a tick log in any of ``log_forms(path)``:
+    its CSV or Parquet file, or, when the run was killed before it could write one, the
+    binary up to the last whole row."""
+    forms = log_forms(path)
+    for form in forms:
+        if form.is_file():
+            if form.suffix == ".bin":
+                return _read_bin(form)
+            return tables.read(form)
+    raise FileNotFoundError(f"{path}: no tick log (nor {', '.join(p.name for p in forms[1:])})")

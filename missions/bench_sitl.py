@@ -25,9 +25,10 @@ flight in memory, real-time pacing, and the memory of each process.
   child is no measure here: Linux reports the parent's peak when that is larger, which made
   both processes read this benchmark's own 96 MB.)
 
-Both processes write the logs a run writes (``plant.csv``, ``flight.tlog``, ``vehicle.csv``)
-and spin in lockstep as by default (``--spin-us``); the vehicle has no ground link
-(``--api none``: no ground station takes part; ``controller_ground_link_*`` time its service).
+Both processes write the logs a run writes (``plant.parquet``, ``flight.tlog``,
+``vehicle.parquet``) and spin in lockstep as by default (``--spin-us``); the vehicle has no
+ground link (``--api none``: no ground station takes part; ``controller_ground_link_*`` time its
+service).
 """
 
 from __future__ import annotations
@@ -86,7 +87,7 @@ def _fly_two_processes(mission_path: Path, folder: Path, realtime: bool, timeout
             "--max-wall-s",
             str(timeout_s),
             "--log",
-            str(folder / "vehicle.csv"),
+            str(folder / "vehicle.parquet"),
             "--summary-json",
             str(folder / "vehicle_summary.json"),
         ],
@@ -107,7 +108,7 @@ def _fly_two_processes(mission_path: Path, folder: Path, realtime: bool, timeout
             "--summary-json",
             str(folder / "summary.json"),
             "--log",
-            str(folder / "plant.csv"),
+            str(folder / "plant.parquet"),
             "--tlog",
             str(folder / "flight.tlog"),
         ]

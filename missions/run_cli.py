@@ -13,7 +13,14 @@ import sys
 from pathlib import Path
 
 from missions.mission_file import LINKS, MissionError, load_mission, shipped_missions
-from missions.runner import AUTOPILOT_CHOICES, SERIAL_BAUD, RunError, RunOptions, run_mission
+from missions.runner import (
+    AUTOPILOT_CHOICES,
+    LOG_CHOICES,
+    SERIAL_BAUD,
+    RunError,
+    RunOptions,
+    run_mission,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -106,6 +113,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="with --autopilot px4: the PX4 SITL build (bin/px4, etc/; default "
         "$PX4_SITL_BUILD)",
     )
+    p.add_argument(
+        "--logs",
+        choices=LOG_CHOICES,
+        default="telemetry",
+        help="telemetry (default): telemetry.csv and .parquet, the plant's and the vehicle's "
+        "own tick logs as plant.parquet and vehicle.parquet; all: those also as plant.csv and "
+        "vehicle.csv",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -130,6 +145,7 @@ def main(args: argparse.Namespace) -> int:
         autopilot=args.autopilot,
         ardupilot_build=args.ardupilot_build,
         px4_build=args.px4_build,
+        logs=args.logs,
     )
     previous = signal.signal(signal.SIGTERM, _interrupt)  # stop as Ctrl-C does: logs kept
     try:

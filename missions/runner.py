@@ -8,10 +8,12 @@ first tick the flight start on both ends (docs/architecture.md §3), so a lockst
 bit for bit. Over the in-memory link plant and flight core run in this process, through the
 same MAVLink bytes.
 
-Afterwards: ``telemetry.csv`` (the two tick logs joined), ``metrics.json``, ``plots/*.png``,
-``mission.toml`` (as run); ``flight.tlog`` (the HIL link) is written by the plant as it goes,
-``ground.tlog`` (the vehicle's ground links, process runs) by the vehicle, both stamped with
-the simulation time; the processes' own output goes to ``plant.log`` and ``vehicle.log``.
+Afterwards: ``telemetry.parquet`` and ``telemetry.csv`` (the two tick logs joined),
+``metrics.json``, ``plots/*.png``, ``mission.toml`` (as run). Our plant and vehicle keep their
+own tick logs as ``plant.parquet`` and ``vehicle.parquet`` (``RunOptions.logs`` "all": also as
+``plant.csv`` and ``vehicle.csv``); ``flight.tlog`` (the HIL link) is written by the plant as
+it goes, ``ground.tlog`` (the vehicle's ground links, process runs) by the vehicle, both stamped
+with the simulation time; the processes' own output goes to ``plant.log`` and ``vehicle.log``.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ PLANT_BOOT_TIMEOUT_S = 60.0
 _PLANT_PROGRESS = ("plant: mission t", "plant: waiting")  # the plant's progress lines
 _WATCH_S = 0.1  # how often the runner looks at its processes during a flight
 PLANT_ABSENT_S = 2.0  # --plant URL: the vehicle must get sensor data within this
+LOG_CHOICES = ("telemetry", "all")  # RunOptions.logs
 
 
 class RunError(RuntimeError):
@@ -78,6 +81,8 @@ class RunOptions:
     gcs_url : an extra ground link of the vehicle (QGroundControl, MAVProxy); None: none.
     progress : stream for progress lines (None: quiet).
     plots : write plots/*.png (batch runs may skip them).
+    logs : "telemetry": the processes' tick logs as Parquet only (``plant.parquet``,
+        ``vehicle.parquet``); "all": also as ``plant.csv`` and ``vehicle.csv``.
     vehicle_program : "python" (``quadhil vehicle``) or "firmware" (the C firmware's host
         build, ``missions.fw_vehicle``).
     autopilot : who flies the plant: "none" (our vehicle) or a real autopilot SITL from
@@ -101,6 +106,7 @@ class RunOptions:
     progress: TextIO | None = field(default=sys.stderr, repr=False)
     python: str = sys.executable
     plots: bool = True
+    logs: str = "telemetry"
     reply_timeout_s: float | None = None
     wall_timeout_s: float | None = None  # the plant's wall-time limit (None: 60 s + 20 x duration)
     vehicle_program: str = "python"
@@ -148,6 +154,8 @@ def run_mission(mission: Mission, options: RunOptions) -> RunResult:
             "--vehicle-program firmware flies over --link serial or udp with a plant this "
             "runner starts (no --plant / --vehicle)"
         )
+    if options.logs not in LOG_CHOICES:
+        raise RunError(f"logs {options.logs!r}; allowed: {', '.join(LOG_CHOICES)}")
     aborted = None
     try:
         if options.autopilot != "none":
@@ -212,7 +220,7 @@ def _fly_in_memory(mission: Mission, out: Path, options: RunOptions) -> dict[str
     result = core.arm()
     if not result.accepted:
         raise RunError(f"{mission.name}: the flight core refused to arm: {result.reason}")
-    vlog = TickLog(out / "vehicle.csv", VEHICLE_LOG_COLUMNS)
+    vlog = TickLog(out / "vehicle.parquet", VEHICLE_LOG_COLUMNS)
     step, log_row, set_gps, append = core.step, core.log_row, core.set_gps, vlog.append
     n = 0
     t_last = time.perf_counter()
@@ -238,7 +246,10 @@ def _fly_in_memory(mission: Mission, out: Path, options: RunOptions) -> dict[str
     t0 = time.perf_counter()
     try:
         res = run_memory(
-            mission.plant_setup(), answer, log_path=out / "plant.csv", tlog_path=out / "flight.tlog"
+            mission.plant_setup(),
+            answer,
+            log_path=out / "plant.parquet",
+            tlog_path=out / "flight.tlog",
         )
     except Exception as exc:
         raise FlightAborted(f"in-memory flight failed: {exc}") from exc
@@ -458,7 +469,7 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                     "--api",
                     f"udpout:127.0.0.1:{api_port}",
                     "--log",
-                    str(out / "vehicle.csv"),
+                    str(out / "vehicle.parquet"),
                     "--api-tlog",
                     str(out / "ground.tlog"),
                     "--summary-json",
@@ -509,7 +520,7 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                 "--mission",
                 str(out / "mission.toml"),
                 "--log",
-                str(out / "plant.csv"),
+                str(out / "plant.parquet"),
                 "--tlog",
                 str(out / "flight.tlog"),
                 "--mode",
@@ -683,7 +694,7 @@ def _outputs(
     options: RunOptions,
     aborted: str | None = None,
 ) -> RunResult:
-    from hil_bridge.ticklog import write_csv
+    from hil_bridge.ticklog import read_ticklog, write_csv, write_log
     from missions.metrics import Telemetry, compute_metrics
     from missions.plots import write_plots
     from missions.telemetry import TELEMETRY_COLUMNS, TelemetryError, join_logs
@@ -695,7 +706,12 @@ def _outputs(
         why = f"{aborted}; " if aborted else ""
         raise RunError(f"{mission.name}: {why}{exc}") from None
     telemetry_csv = out / "telemetry.csv"
+    write_log(out / "telemetry.parquet", TELEMETRY_COLUMNS, data)
     write_csv(telemetry_csv, TELEMETRY_COLUMNS, data)
+    if options.logs == "all":  # the processes' own logs as text too
+        for name in ("plant.csv", "vehicle.csv"):
+            if not (out / name).is_file():
+                write_csv(out / name, *read_ticklog(out / name))
     tel = Telemetry.from_rows(TELEMETRY_COLUMNS, data)  # the file's values, bit for bit
     if aborted is None and tel.n and tel.t_s[-1] + 1.5 / mission.rate_hz < mission.duration_s:
         aborted = f"the flight ended at t = {tel.t_s[-1]:.3f} s of {mission.duration_s:g} s"

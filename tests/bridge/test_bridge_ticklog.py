@@ -91,3 +91,62 @@ def test_a_log_longer_than_a_formatting_block_comes_back_whole(tmp_path):
     assert data.shape == (12_001, 3)
     assert np.array_equal(data[:, 0], np.arange(12_001))
     assert np.array_equal(data[:, 1:], rows[:, :2])
+
+
+def _former_csv(path, columns, data) -> None:
+    """The CSV as this module wrote it before Arrow's writer: Python's ``repr`` of each value,
+    integral values without ``.0`` (the text of the runs logged before)."""
+    def fmt(v: float) -> str:
+        s = float.__repr__(v)
+        return s[:-2] if s.endswith(".0") else s
+
+    lines = [",".join(columns)] + [",".join(map(fmt, row)) for row in data.tolist()]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_the_former_csv_the_new_csv_and_parquet_hold_the_same_numbers(tmp_path):
+    # GIVEN awkward values: tiny, huge, negative zero, NaN, inf, 1e10..1e16 (where Arrow's
+    # text and repr's differ in spelling), random normals, integral times
+    rng = np.random.default_rng(15)
+    special = [0.0, -0.0, 1e-5, 2.5e-7, 12345678901.0, 1.5e16, 5e-324, math.nan, math.inf]
+    data = np.column_stack([
+        np.arange(len(special)) * 1000.0, special, rng.standard_normal(len(special)),
+    ])
+    columns = ("t_us", "x", "y")
+    with (
+        TickLog(tmp_path / "new.csv", columns) as a,
+        TickLog(tmp_path / "new.parquet", columns) as b,
+    ):
+        for row in data:
+            a.append(row)
+            b.append(row)
+    _former_csv(tmp_path / "old.csv", columns, data)
+    # WHEN each form is read back  THEN the same columns and the same numbers, bit for bit
+    for name in ("old.csv", "new.csv", "new.parquet"):
+        got_columns, got = read_ticklog(tmp_path / name)
+        assert got_columns == list(columns), name
+        assert np.array_equal(got, data, equal_nan=True), name
+        assert np.array_equal(np.signbit(got[:, 1]), np.signbit(data[:, 1])), name
+
+
+def test_the_same_rows_give_byte_identical_files_of_either_form(tmp_path):
+    # GIVEN the same 3,000 rows logged twice as CSV and twice as Parquet
+    rows = np.random.default_rng(3).standard_normal((3000, 4))
+    for k in (1, 2):
+        for form in ("csv", "parquet"):
+            with TickLog(tmp_path / f"{k}.{form}", COLUMNS) as log:
+                for r in rows:
+                    log.append(r)
+    # THEN the two files of each form are identical byte for byte
+    for form in ("csv", "parquet"):
+        assert (tmp_path / f"1.{form}").read_bytes() == (tmp_path / f"2.{form}").read_bytes()
+
+
+def test_a_log_is_read_in_whichever_form_it_was_written(tmp_path):
+    # GIVEN a log written as Parquet  WHEN asked for by its CSV name  THEN its rows come back
+    with TickLog(tmp_path / "p.parquet", ("t_us", "x")) as log:
+        log.append((1, 0.5))
+    assert read_ticklog(tmp_path / "p.csv")[1].tolist() == [[1.0, 0.5]]
+    # AND a name with no log in any form is an error naming the forms looked for
+    with pytest.raises(FileNotFoundError, match=r"q\.parquet"):
+        read_ticklog(tmp_path / "q.csv")

@@ -20,7 +20,7 @@ def test_two_process_flight_reports_each_processs_own_peak_memory(tmp_path):
     # THEN the flight ran to its end, both wrote their logs, each reported its own peak
     # memory (from its summary, not the wait status), and neither process is left
     assert s["ended"] == "duration" and s["flight_ticks"] == 1000
-    for log in ("plant.csv", "vehicle.csv", "flight.tlog"):
+    for log in ("plant.parquet", "vehicle.parquet", "flight.tlog"):
         assert (tmp_path / log).stat().st_size > 0, log
     vehicle = json.loads((tmp_path / "vehicle_summary.json").read_text())
     assert s["vehicle_rss_mb"] == vehicle["peak_rss_mb"]

@@ -10,10 +10,12 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from bad_missions import BAD
 from mission_helpers import child_pids
 
+from hil_bridge.ticklog import read_ticklog
 from missions.mission_file import parse_mission
 from missions.runner import RunOptions, run_mission
 from missions.telemetry import TELEMETRY_COLUMNS
@@ -117,13 +119,34 @@ def test_tcp_and_serial_runs_fly_the_same_flight_as_udp(tmp_path, udp_run, link)
     ).read_bytes()
 
 
-def test_the_memory_link_flies_the_same_flight_as_udp(tmp_path, udp_run):
+@pytest.fixture(scope="module")
+def mem_run(tmp_path_factory):
+    """The short mission flown once over the in-memory link, every log also as CSV."""
+    return _run(tmp_path_factory.mktemp("mem"), "memory", link="memory", logs="all")
+
+
+def test_the_memory_link_flies_the_same_flight_as_udp(mem_run, udp_run):
     # GIVEN the in-memory link (one process, no MAVSDK: parameters and events set directly)
     # THEN the same flight as over UDP, where they travelled as PARAM_SET and mission items
-    mem = _run(tmp_path, "memory", link="memory")
-    assert (mem.out_dir / "telemetry.csv").read_bytes() == (
+    assert (mem_run.out_dir / "telemetry.csv").read_bytes() == (
         udp_run.out_dir / "telemetry.csv"
     ).read_bytes()
+
+
+def test_the_binary_and_the_text_logs_hold_the_same_numbers(mem_run, udp_run):
+    # GIVEN a run with the default logs (UDP) and one with --logs all (memory)
+    # THEN by default the processes' logs are Parquet only; with "all" their CSVs are there
+    # too, and every CSV holds exactly the numbers of its Parquet twin
+    assert {"plant.parquet", "vehicle.parquet", "telemetry.parquet"} <= {
+        p.name for p in udp_run.out_dir.iterdir()
+    }
+    assert not (udp_run.out_dir / "plant.csv").exists()
+    assert not (udp_run.out_dir / "vehicle.csv").exists()
+    for name in ("plant", "vehicle", "telemetry"):
+        text = read_ticklog(mem_run.out_dir / f"{name}.csv")
+        binary = read_ticklog(mem_run.out_dir / f"{name}.parquet")
+        assert text[0] == binary[0], name
+        assert len(binary[1]) >= 3000 and np.array_equal(text[1], binary[1], equal_nan=True)
 
 
 def test_a_run_killed_with_sigkill_leaves_a_readable_tlog_and_no_processes(tmp_path):
