@@ -2,7 +2,10 @@
 
 Each package contributes ``<package>.bench.run(quick: bool) -> dict[str, float]``; this
 module runs them in order, prints a table and, with ``--json``, one JSON object with every
-key. Figures are measured side by side in the same run because these machines are noisy.
+key. Figures are measured side by side in the same run because these machines are noisy; two
+references measured at the start and at the end of the run (``missions.bench_run``: pymavlink's
+pack + parse, a pure-Python loop; the faster of the two measurements) divide every ``*_us``
+figure (``<key>_per_pymavlink``, ``<key>_per_pyloop``), the ratios to compare across machines.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ PARTS: tuple[tuple[str, str], ...] = (
     ("controller", "controller.bench"),
     ("firmware", "missions.bench_firmware"),
     ("sitl", "missions.bench_sitl"),
+    ("run", "missions.bench_run"),
     ("campaign", "missions.bench_campaign"),
     ("firmware_qemu", "missions.bench_qemu"),
     ("px4", "missions.bench_px4"),
@@ -37,7 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    figures: dict[str, float] = {}
+    from missions.bench_run import per_reference, references
+
+    refs = references(args.quick)  # the in-run references every *_us figure is divided by
+    figures: dict[str, float] = dict(refs)
     failed: list[str] = []
     for name, module_name in PARTS:
         if args.only and name not in args.only:
@@ -59,6 +66,10 @@ def main(args: argparse.Namespace) -> int:
             continue
         print(f"bench: {name} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
         figures.update(part)
+    after = references(args.quick)  # again at the end: the machine's drift during the run
+    refs = {key: min(refs[key], after[key]) for key in refs}
+    figures.update(refs)
+    figures.update(per_reference(figures, refs))
     if args.json:
         print(json.dumps(figures, indent=2, sort_keys=True))
     else:

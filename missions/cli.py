@@ -1,5 +1,5 @@
-"""The ``quadhil`` command line: ``quadhil demo | run | plant | vehicle | bench | evaluate |
-campaign | link``.
+"""The ``quadhil`` command line: ``quadhil demo | run | plot | plant | vehicle | bench |
+evaluate | campaign | link``.
 
 Each subcommand lives in the package that owns it and exposes ``add_arguments(parser)`` and
 ``main(args) -> int``. Only the chosen subcommand is imported, so ``quadhil vehicle`` does not
@@ -17,6 +17,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "run": ("missions.run_cli", "fly one mission file and write logs, metrics and plots"),
     "plant": ("missions.plant_cli", "the simulator process: PyBullet plant serving the HIL link"),
     "vehicle": ("missions.vehicle_cli", "the vehicle process: the controller on the HIL link"),
+    "plot": ("missions.plot_process", "draw a run folder's plots/*.png from its telemetry"),
     "bench": ("missions.bench", "speed figures, each beside its reference measured in the run"),
     "evaluate": ("missions.evaluate", "scenario matrix flown by each control law; scorecard"),
     "campaign": ("missions.campaign_cli", "thousands of randomized flights, local or on Dask"),

@@ -181,8 +181,21 @@ _FIGURES = (
 )
 
 
-def write_plots(tel: Telemetry, mission: Any, folder: str | Path) -> list[Path]:
-    """Write every figure of one flight into ``folder``; returns the paths written."""
+FIGURE_NAMES = tuple(name for name, _draw in _FIGURES)
+
+
+def write_plots(
+    tel: Telemetry, mission: Any, folder: str | Path, names: tuple[str, ...] | None = None
+) -> list[Path]:
+    """Write the figures ``names`` (None: every one, ``FIGURE_NAMES``) of one flight into
+    ``folder``; returns the paths written."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    return [folder / name for name, draw in _FIGURES if draw(tel, mission, folder / name)]
+    unknown = set(names or ()) - set(FIGURE_NAMES)
+    if unknown:
+        raise ValueError(f"no figure {sorted(unknown)}; the figures: {', '.join(FIGURE_NAMES)}")
+    return [
+        folder / name
+        for name, draw in _FIGURES
+        if (names is None or name in names) and draw(tel, mission, folder / name)
+    ]

@@ -114,6 +114,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "$PX4_SITL_BUILD)",
     )
     p.add_argument(
+        "--no-plots",
+        action="store_true",
+        help="do not draw plots/*.png (draw them later with `quadhil plot DIR`)",
+    )
+    p.add_argument(
         "--logs",
         choices=LOG_CHOICES,
         default="telemetry",
@@ -146,6 +151,7 @@ def main(args: argparse.Namespace) -> int:
         ardupilot_build=args.ardupilot_build,
         px4_build=args.px4_build,
         logs=args.logs,
+        plots=not args.no_plots,
     )
     previous = signal.signal(signal.SIGTERM, _interrupt)  # stop as Ctrl-C does: logs kept
     try:

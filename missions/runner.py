@@ -147,7 +147,6 @@ def run_mission(mission: Mission, options: RunOptions) -> RunResult:
     out = Path(options.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "mission.toml").write_text(mission.to_toml(), encoding="utf-8")
-    t0 = time.perf_counter()
     firmware = options.vehicle_program == "firmware"
     if firmware and (mission.link == "memory" or options.plant_url or options.vehicle_url):
         raise RunError(
@@ -156,6 +155,26 @@ def run_mission(mission: Mission, options: RunOptions) -> RunResult:
         )
     if options.logs not in LOG_CHOICES:
         raise RunError(f"logs {options.logs!r}; allowed: {', '.join(LOG_CHOICES)}")
+    # the plot workers import matplotlib while the flight flies (missions.plot_process)
+    plotter = _plot_workers(options)
+    try:
+        return _fly_and_outputs(mission, out, options, plotter)
+    finally:
+        if plotter is not None:
+            plotter.close()
+
+
+def _plot_workers(options: RunOptions) -> Any:
+    if not options.plots:
+        return None
+    from missions.plot_process import PlotWorkers
+
+    return PlotWorkers(options.python)
+
+
+def _fly_and_outputs(mission: Mission, out: Path, options: RunOptions, plotter: Any) -> RunResult:
+    t0 = time.perf_counter()
+    firmware = options.vehicle_program == "firmware"
     aborted = None
     try:
         if options.autopilot != "none":
@@ -175,7 +194,7 @@ def run_mission(mission: Mission, options: RunOptions) -> RunResult:
     if firmware:
         _firmware_finish(mission, out, extra, aborted)
     wall_s = time.perf_counter() - t0
-    return _outputs(mission, out, extra, wall_s, options, aborted)
+    return _outputs(mission, out, extra, wall_s, options, aborted, plotter)
 
 
 def _say(options: RunOptions, text: str) -> None:
@@ -693,10 +712,10 @@ def _outputs(
     wall_s: float,
     options: RunOptions,
     aborted: str | None = None,
+    plotter: Any = None,
 ) -> RunResult:
     from hil_bridge.ticklog import read_ticklog, write_csv, write_log
     from missions.metrics import Telemetry, compute_metrics
-    from missions.plots import write_plots
     from missions.telemetry import TELEMETRY_COLUMNS, TelemetryError, join_logs
     from missions.verdict import LinkHealth, judge_flight
 
@@ -707,6 +726,8 @@ def _outputs(
         raise RunError(f"{mission.name}: {why}{exc}") from None
     telemetry_csv = out / "telemetry.csv"
     write_log(out / "telemetry.parquet", TELEMETRY_COLUMNS, data)
+    if plotter is not None:
+        plotter.draw(out)  # drawn in their processes while the metrics are computed
     write_csv(telemetry_csv, TELEMETRY_COLUMNS, data)
     if options.logs == "all":  # the processes' own logs as text too
         for name in ("plant.csv", "vehicle.csv"):
@@ -726,7 +747,7 @@ def _outputs(
     metrics = compute_metrics(tel, mission, extra=extra)
     metrics = {"status": verdict.status, "verdict": verdict.as_dict(), **metrics}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
-    plots = write_plots(tel, mission, out / "plots") if options.plots else []
+    plots = _collect_plots(plotter, mission)
     _say(
         options,
         f"run: {mission.name}: {tel.n} ticks, {metrics['flight_s']:.2f} s of flight, "
@@ -734,3 +755,14 @@ def _outputs(
         f"in {out}",
     )
     return RunResult(out, telemetry_csv, metrics, plots, wall_s, tel, verdict)
+
+
+def _collect_plots(plotter: Any, mission: Mission) -> list[Path]:
+    if plotter is None:
+        return []
+    from missions.plot_process import PlotError
+
+    try:
+        return plotter.collect()
+    except PlotError as exc:
+        raise RunError(f"{mission.name}: {exc}") from None

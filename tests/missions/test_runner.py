@@ -235,3 +235,29 @@ def test_quadhil_run_refuses_each_kind_of_invalid_mission(tmp_path, capsys, kind
     for word in words:
         assert word in err, f"{kind}: {word!r} not in {err!r}"
     assert not out.exists()
+
+
+def test_quadhil_plot_draws_a_run_folders_figures_on_demand(mem_run, tmp_path):
+    # GIVEN a folder holding only a run's telemetry and its mission as run
+    import shutil
+
+    from missions.cli import main as cli
+
+    for name in ("telemetry.parquet", "mission.toml"):
+        shutil.copy(mem_run.out_dir / name, tmp_path / name)
+    # WHEN `quadhil plot DIR` draws it
+    assert cli(["plot", str(tmp_path)]) == 0
+    # THEN the same figures as the run's (drawn by its plot workers beside the metrics), PNGs
+    drawn = sorted(p.name for p in (tmp_path / "plots").iterdir())
+    assert drawn == sorted(p.name for p in mem_run.plots) and len(drawn) == 5
+    for p in mem_run.plots:
+        assert p.is_file() and p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_quadhil_plot_of_a_folder_without_telemetry_says_so(tmp_path, capsys):
+    # GIVEN a folder with a mission but no telemetry  WHEN plotted  THEN exit 2, naming it
+    from missions.cli import main as cli
+
+    (tmp_path / "mission.toml").write_text(SHORT)
+    assert cli(["plot", str(tmp_path)]) == 2
+    assert "telemetry.parquet" in capsys.readouterr().err
