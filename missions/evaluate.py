@@ -382,7 +382,7 @@ def comparison_plot(out: Path, scenario: Scenario, laws: list[str] | None = None
         "ardupilot-sitl": "tab:purple",
     }
     for k, label in enumerate(laws or DEFAULT_LAWS):
-        tel = Telemetry.from_csv(out / scenario.name / label / "telemetry.csv")
+        tel = Telemetry.from_csv(out / scenario.name / label / "telemetry.parquet")
         t = tel.t_s
         if k == 0:
             axes[0].plot(t, tel.column("ref_roll_deg"), color="0.6", lw=1.0, label="reference")

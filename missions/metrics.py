@@ -48,6 +48,8 @@ class Telemetry:
 
     @classmethod
     def from_csv(cls, path: str | Path) -> Telemetry:
+        """From a telemetry file: ``telemetry.csv`` or ``telemetry.parquet`` (either name
+        reads whichever form there is, ``hil_bridge.ticklog.read_ticklog``)."""
         from hil_bridge.ticklog import read_ticklog
 
         return cls.from_rows(*read_ticklog(path))
