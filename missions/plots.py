@@ -27,6 +27,14 @@ from missions.metrics import Telemetry
 REF, CMD, ACT = "0.6", "tab:red", "tab:blue"
 
 
+def _save(fig, path: Path) -> bool:
+    """Write the figure as PNG (zlib level 1: the same pixels, a third of the encoding time,
+    files about 30 % larger) and free it."""
+    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
+    plt.close(fig)
+    return True
+
+
 def _marks(ax, mission: Any) -> None:
     from controller.law.events import AdaptationSwitch
     from plant.model.events import AttachPayload, DetachPayload
@@ -53,9 +61,7 @@ def _attitude(tel: Telemetry, mission: Any, path: Path) -> bool:
     axes[0].set_title(f"{mission.name}: attitude (dashed red: adaptation switch, dotted: payload)")
     axes[-1].set_xlabel("mission time [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
+    return _save(fig, path)
 
 
 def _closeup_windows(tel: Telemetry, mission: Any) -> list[tuple[str, float, float]]:
@@ -99,9 +105,7 @@ def _closeup(tel: Telemetry, mission: Any, path: Path) -> bool:
         ax.grid(alpha=0.3)
     axes[0][0].legend(loc="best", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
+    return _save(fig, path)
 
 
 def _estimates(tel: Telemetry, mission: Any, path: Path) -> bool:
@@ -128,9 +132,7 @@ def _estimates(tel: Telemetry, mission: Any, path: Path) -> bool:
     axes[-1].set_xlabel("mission time [s]")
     axes[0].set_title(f"{mission.name}: adaptive estimates")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
+    return _save(fig, path)
 
 
 def _errors(tel: Telemetry, mission: Any, path: Path) -> bool:
@@ -145,9 +147,7 @@ def _errors(tel: Telemetry, mission: Any, path: Path) -> bool:
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
+    return _save(fig, path)
 
 
 def _rotors(tel: Telemetry, mission: Any, path: Path) -> bool:
@@ -166,9 +166,7 @@ def _rotors(tel: Telemetry, mission: Any, path: Path) -> bool:
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=7, ncol=4)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
+    return _save(fig, path)
 
 
 # each figure: its file, and the function that draws it (False: the flight has no data for it)
