@@ -5,7 +5,8 @@ matplotlib alone about a second. So the runner starts the plot workers (``PlotWo
 the flight starts: they import matplotlib and the figure code while the flight flies, then wait
 on their stdin. When ``telemetry.parquet`` is written the runner hands them the run folder
 (``draw``), computes the metrics meanwhile, and collects the paths (``collect``) before it
-returns, so the outputs are complete when ``quadhil run`` exits. With two or more CPUs the
+returns, so the outputs are complete when ``quadhil run`` exits. The workers wait at nice 10, so
+on a busy host their imports do not take CPU from the flight's processes. With two or more CPUs the
 figures are split over two workers (each draws its share), else one worker draws them all.
 
     quadhil plot runs/ft1           # plots/*.png of a run folder, from its telemetry and mission
@@ -14,6 +15,7 @@ figures are split over two workers (each draws its share), else one worker draws
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import subprocess
 import sys
@@ -133,13 +135,20 @@ class PlotWorkers:
         self.close()
 
 
+WAITING_NICE = 10  # the worker's priority while the flight flies (back to normal to draw)
+
+
 def _worker(names: tuple[str, ...]) -> int:
+    # imported at low priority: on a busy host the flight's processes keep their CPU
+    os.nice(WAITING_NICE)
     import missions.plots  # noqa: F401 (matplotlib, imported while the flight flies)
     from hil_bridge import tables  # noqa: F401
 
     line = sys.stdin.readline().strip()
     if not line:  # the run ended without telemetry: nothing to draw
         return 0
+    with contextlib.suppress(PermissionError):  # only root may raise a priority again
+        os.nice(-WAITING_NICE)
     for path in plot_run(line, names):
         print(path, flush=True)
     return 0
