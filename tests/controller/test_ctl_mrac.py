@@ -106,16 +106,17 @@ def test_smelt_petal_pull_moves_theta_onto_sigma():
 
 
 def test_printed_sign_of_the_pull_pushes_away_from_sigma():
-    # GIVEN the same start and the pull term with the printed sign of (43)
-    theta = np.array([0.5, 0.4, 0.3])
-    f0 = smelt_petal(tuple(theta))
+    # GIVEN the production update with k_F = −5: the printed "−k_F F n" inside −Γ Proj of (43)
+    # is the implemented (derived) form with k_F negated; the same start as above
+    m = _mrac(k_f=-5.0, sigma_theta=0.0)
+    m.theta_hat[:] = [0.5, 0.4, 0.3]
+    f0 = smelt_petal(tuple(m.theta_hat))
+    # WHEN the update runs for 0.2 s with no tracking error (only the pull acts)
     for _ in range(200):
-        # WHEN Θ̂̇ = −Γ(−k_F F n) is integrated (the printed "−k_F F n" inside −Γ Proj)
-        f = smelt_petal(tuple(theta))
-        theta = theta - DT * 2.0 * (-5.0 * f * np.array(smelt_petal_normal(tuple(theta))))
-        theta = np.clip(theta, -0.98, 0.98)
-    # THEN |F| grows: the printed form fails, which is why the derived form is implemented
-    assert abs(smelt_petal(tuple(theta))) > abs(f0)
+        m.observe(tuple(m.omega_m))
+    # THEN |F| grows: the printed sign fails, which is why the derived form is implemented
+    # (were the production law the printed form, k_F < 0 would pull onto Σ and this fails)
+    assert abs(smelt_petal(tuple(m.theta_hat))) > abs(f0)
 
 
 def test_e_modification_pulls_toward_design_values():
@@ -135,13 +136,22 @@ def test_e_modification_pulls_toward_design_values():
 
 
 def test_printed_e_modification_pushes_away_from_design_values():
-    # GIVEN the printed (35): Θ̂̇ = −Γ(Φ e − σ|e|(Θ̂ − Θ_D)), at Φ = 0, e ≠ 0
-    theta, theta_d, gamma, sigma, e = 0.9, 0.85, 1.0, 5.0, 0.5
-    # WHEN integrated for 0.1 s
-    for _ in range(100):
-        theta += DT * (-gamma * (0.0 - sigma * e * (theta - theta_d)))
-    # THEN the estimate moves away from Θ_D (the derived form is implemented instead)
-    assert abs(theta - theta_d) > 0.05
+    # GIVEN the production update with σ_Θ = σ_Λ = −5: the printed (35),
+    # Θ̂̇ = −Γ(Φ e − σ‖e‖(Θ̂ − Θ_D)), is the implemented (derived) form with σ negated; the
+    # start of the test above (estimates off their design values, e = (0.5, 0, 0), Φ = 0, τ* = 0)
+    m = _mrac(gamma_theta=1.0, gamma_ell=1.0, gamma_tau=0.0, sigma_theta=-5.0, sigma_ell=-5.0,
+              k_f=0.0)
+    m.theta_hat[:] = [m.theta_d[0] + 0.1, m.theta_d[1] - 0.1, 0.1]
+    m.ell[:] = [1.5, 0.6, 1.2]
+    m._tau_star_prev = (0.0, 0.0, 0.0)
+    m.omega_m[:] = [0.5, 0.0, 0.0]
+    d0 = [abs(t - d) for t, d in zip(m.theta_hat, m.theta_d)] + [abs(x - 1) for x in m.ell]
+    # WHEN one update runs
+    m.observe((0.0, 0.0, 0.0))
+    d1 = [abs(t - d) for t, d in zip(m.theta_hat, m.theta_d)] + [abs(x - 1) for x in m.ell]
+    # THEN every estimate moved away from its design value: the printed form fails (errata
+    # note 1); were the production law the printed form, σ < 0 would pull and this fails
+    assert all(b > a for a, b in zip(d0, d1))
 
 
 def test_lambda_hat_stays_positive_definite():
