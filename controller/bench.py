@@ -73,8 +73,9 @@ def _time_steps(adaptive: bool, n: int, warm: int) -> list[int]:
     return out
 
 
-def _law_numpy(j: np.ndarray, kq: float, kw: float, q, w, qc, wc, wcd):
-    """The baseline law (24, derived) on numpy 3-vectors: the reference of the float code."""
+def law_numpy(j: np.ndarray, kq: float, kw: float, q, w, qc, wc, wcd):
+    """The baseline law (24, derived) on numpy 3-vectors: the timing reference of the float
+    code and, in tests/controller/test_ctl_baseline.py, its oracle (same torque to ~1e-15)."""
     qw, qv = q[0], q[1:]
     cw, cv = qc[0], -qc[1:]
     ew = cw * qw - cv @ qv
@@ -116,7 +117,7 @@ def _time_law(n: int) -> tuple[float, float]:
     b = []
     for _ in range(n):
         t0 = clock()
-        _law_numpy(j, 300.0, 17.0, *args)
+        law_numpy(j, 300.0, 17.0, *args)
         b.append(clock() - t0)
     return statistics.median(a) / 1e3, statistics.median(b) / 1e3
 
