@@ -108,22 +108,28 @@ def _closeup(tel: Telemetry, mission: Any, path: Path) -> bool:
     return _save(fig, path)
 
 
+def estimate_panels(tel: Telemetry, mission: Any) -> list[tuple[str, list[np.ndarray]]]:
+    """The three panels of ``adaptive_estimates.png``: (axis label, [component 1, 2, 3]):
+    Θ̂ [1]; Λ̂ divided by the mission's design value Λ_D = J_D⁻¹ (``[design]``), so 1 is "as
+    designed" and the true J_D/J shows where it settles; τ̂_d [rad/s²]."""
+    lambda_d = mission.vehicle_setup().design.lambda_D
+    return [
+        ("Θ̂ (gyroscopic parameters) [1]", [tel.column(f"theta{i}_hat") for i in (1, 2, 3)]),
+        ("Λ̂ / Λ_D (control effectiveness) [1]",
+         [tel.column(f"lambda{i}_hat") / lambda_d[i - 1] for i in (1, 2, 3)]),
+        ("τ̂_d (disturbance) [rad/s²]", [tel.column(f"taud{i}_hat") for i in (1, 2, 3)]),
+    ]
+
+
 def _estimates(tel: Telemetry, mission: Any, path: Path) -> bool:
     names = [f"{p}{i}_hat" for p in ("theta", "lambda", "taud") for i in (1, 2, 3)]
     if not all(n in tel for n in names):
         return False
     t = tel.t_s
     fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
-    titles = (
-        "Θ̂ (gyroscopic parameters) [1]",
-        "Λ̂ / Λ_D (control effectiveness) [1]",
-        "τ̂_d (disturbance) [rad/s²]",
-    )
-    for ax, prefix, title in zip(axes, ("theta", "lambda", "taud"), titles):
-        for i, color in zip((1, 2, 3), ("tab:blue", "tab:orange", "tab:green")):
-            y = tel.column(f"{prefix}{i}_hat")
-            if prefix == "lambda" and f"lambda{i}_design" in tel:
-                y = y / tel.column(f"lambda{i}_design")
+    panels = estimate_panels(tel, mission)
+    for ax, prefix, (title, ys) in zip(axes, ("theta", "lambda", "taud"), panels):
+        for i, color, y in zip((1, 2, 3), ("tab:blue", "tab:orange", "tab:green"), ys):
             ax.plot(t, y, color=color, lw=1.0, label=f"{prefix}{i}")
         _marks(ax, mission)
         ax.set_ylabel(title, fontsize=8)
