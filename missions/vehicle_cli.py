@@ -136,8 +136,8 @@ def main(args: argparse.Namespace) -> int:
         install_signal_handlers(vehicle)
         rc = vehicle.run(max_wall_s=args.max_wall_s)
         c = vehicle.core.counters
-        vehicle.say(f"stopped: {c['ticks']} ticks, {vehicle.links_lost} link losses, "
-                    f"{c['bad_sensor_frames']} bad sensor frames")
+        vehicle.say(f"stopped: {c.ticks} ticks, {vehicle.links_lost} link losses, "
+                    f"{c.bad_sensor_frames} bad sensor frames")
         counters = vehicle.link.counters.snapshot() if vehicle.link is not None else None
         if counters is not None:
             vehicle.say(counters.format(args.hil))
@@ -160,8 +160,8 @@ def _write_summary(path: str, vehicle, counters, ground=None, verdict=None) -> N
     from hil_bridge.peak_rss import peak_rss_mb
 
     c = vehicle.core.counters
-    doc = {"ticks": c["ticks"], "links_lost": vehicle.links_lost,
-           "bad_sensor_frames": c["bad_sensor_frames"],
+    doc = {"ticks": c.ticks, "links_lost": vehicle.links_lost,
+           "bad_sensor_frames": c.bad_sensor_frames,
            "counters": counters.as_dict() if counters is not None else None,
            "ground": dataclasses.asdict(ground) if ground is not None else None,
            "verdict": verdict.as_dict() if verdict is not None else None,

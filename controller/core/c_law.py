@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.core.flight_core import CoreCounters
 from controller.core.parameters import PARAM_SPECS
 from controller.core.setup import VehicleSetup
 from controller.law.events import AdaptationSwitch, AttitudeStep, HeightStep, RollPulses
@@ -461,10 +462,10 @@ class CFlightCore:
         self.lib.fc_log_row(self.core, C.byref(self._t), C.byref(self._mt), self._row)
         return (self._t.value, self._mt.value, *self._row)
 
-    def counters(self) -> dict[str, int]:
-        """The core's counters, by the names of ``FlightCore.counters``."""
+    def counters(self) -> CoreCounters:
+        """The core's counters, as ``FlightCore.counters``."""
         c = self.lib.fc_get_counters(self.core).contents
-        return {name: getattr(c, name) for name, _ in Counters._fields_}
+        return CoreCounters(**{name: getattr(c, name) for name, _ in Counters._fields_})
 
     def pop_reached(self) -> list[int]:
         """Indices of the mission items run since the last call."""

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
 
 from controller.core.parameters import make_param_table
 from controller.core.setup import SetupError, VehicleSetup
@@ -126,6 +127,27 @@ def _lee_law(core: FlightCore) -> AttitudeLaw:
 LAW_FACTORIES: dict[str, LawFactory] = {"paper": _paper_law, "px4": _px4_law, "lee": _lee_law}
 
 
+@dataclass(slots=True)
+class CoreCounters:
+    """What the flight core counted (``firmware/law`` keeps the same ``fc_counters``).
+
+    ticks : sensor frames stepped; bad_sensor_frames : frames with a non-finite accel or gyro
+    value (the estimator skips them); truth_stale_ticks : ticks of the truth estimator flown
+    on the filter because HIL_STATE_QUATERNION was older than TRUTH_STALE_US;
+    non_increasing_time : frames whose time_usec did not advance (refused with ValueError);
+    refused_gains : parameter changes the peer laws refused (``gain_error`` says why).
+    """
+
+    ticks: int = 0
+    bad_sensor_frames: int = 0
+    truth_stale_ticks: int = 0
+    non_increasing_time: int = 0
+    refused_gains: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
 class FlightCore:
     """The vehicle's 1 kHz loop (see the module docstring).
 
@@ -188,8 +210,7 @@ class FlightCore:
         self._hedge_B: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._thrust_clip = 0
         self._thrust_star = 0.0
-        self.counters = {"ticks": 0, "bad_sensor_frames": 0, "truth_stale_ticks": 0,
-                         "non_increasing_time": 0, "refused_gains": 0}
+        self.counters = CoreCounters()
         self.gain_error = ""
         self._log = self._idle_row(0)
 
@@ -256,7 +277,7 @@ class FlightCore:
             try:
                 law.update_gains(p.get)  # retune in flight, integrators kept
             except ValueError as exc:  # e.g. a filter cutoff above half the tick rate
-                self.counters["refused_gains"] += 1
+                self.counters.refused_gains += 1
                 self.gain_error = str(exc)  # the law keeps flying its previous gains
         else:
             self._bind_law(LAW_FACTORIES[self.setup.law](self))
@@ -389,7 +410,7 @@ class FlightCore:
         actuator frame that answers it out."""
         t = sensor.t_us
         if self._have_sensor and t <= self.t_us and not sensor.fields_updated & FIELDS_RESET:
-            self.counters["non_increasing_time"] += 1
+            self.counters.non_increasing_time += 1
             raise ValueError(
                 f"sensor frame at {t} µs does not follow the last one at {self.t_us} µs "
                 "(each tick once, in time order)"
@@ -399,7 +420,7 @@ class FlightCore:
         self.t_us = t
         self._have_sensor = True
         self.last_sensor = sensor
-        self.counters["ticks"] += 1
+        self.counters.ticks += 1
         self._estimate(sensor, truth)
         if not self.armed or not self._est_ok:
             self._log = self._idle_row(t)
@@ -413,7 +434,7 @@ class FlightCore:
         a = sensor.accel_B_m_s2
         w = sensor.gyro_B_rad_s
         if not math.isfinite(a[0] + a[1] + a[2] + w[0] + w[1] + w[2]):
-            self.counters["bad_sensor_frames"] += 1
+            self.counters.bad_sensor_frames += 1
         else:
             self.estimator.update(sensor)
         est = self.estimator
@@ -433,7 +454,7 @@ class FlightCore:
                 self._vz_est = -tr.vel_N_m_s[2]
                 self._est_ok = True
                 return
-            self.counters["truth_stale_ticks"] += 1
+            self.counters.truth_stale_ticks += 1
         self._est_ok = est.ready
         self._q_est = est.q
         self._w_est = est.omega

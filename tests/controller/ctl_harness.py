@@ -93,7 +93,7 @@ def fly(plant_setup, vehicle_setup: VehicleSetup, *, truth_interval_us: int | No
         cols[f"{src}yaw_deg"] = np.degrees(np.arctan2(2 * (w * z + x * y),
                                                       1 - 2 * (y * y + z * z)))
     cols["height_m"] = -cols["pos_d_m"]
-    counters = {"link_vehicle": veh_link.counters.snapshot(), "core": dict(core.counters),
+    counters = {"link_vehicle": veh_link.counters.snapshot(), "core": core.counters.as_dict(),
                 "accel_bias_m_s2": accel_bias}
     return Flight(cols, core, counters)
 

@@ -126,7 +126,7 @@ def test_sensor_time_must_increase():
     core.step(_hover_frame(5))
     with pytest.raises(ValueError, match="does not follow"):
         core.step(_hover_frame(5))
-    assert core.counters["non_increasing_time"] == 1
+    assert core.counters.non_increasing_time == 1
 
 
 def test_non_finite_sensor_values_are_counted_and_skipped():
@@ -138,7 +138,7 @@ def test_non_finite_sensor_values_are_counted_and_skipped():
     q_before = core.estimator.q
     act = core.step(_hover_frame(5, gyro=(math.nan, 0.0, 0.0)))
     # THEN it is counted, the estimate is not touched, the answer is finite
-    assert core.counters["bad_sensor_frames"] == 1
+    assert core.counters.bad_sensor_frames == 1
     assert core.estimator.q == q_before
     assert all(math.isfinite(u) for u in act.controls)
 

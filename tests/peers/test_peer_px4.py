@@ -451,4 +451,4 @@ def test_an_impossible_filter_cutoff_does_not_stop_the_flight_core():
     core.params_changed()
     # THEN the law keeps its gains, and the refusal is counted and explained
     assert core.law is before
-    assert core.counters["refused_gains"] == 1 and "150" in core.gain_error
+    assert core.counters.refused_gains == 1 and "150" in core.gain_error
