@@ -240,16 +240,13 @@ def _fly_in_memory(mission: Mission, out: Path, options: RunOptions) -> dict[str
     if not result.accepted:
         raise RunError(f"{mission.name}: the flight core refused to arm: {result.reason}")
     vlog = TickLog(out / "vehicle.parquet", VEHICLE_LOG_COLUMNS)
-    step, log_row, set_gps, append = core.step, core.log_row, core.set_gps, vlog.append
+    tick, append = core.tick, vlog.append
     n = 0
     t_last = time.perf_counter()
 
     def answer(sensor, truth, gps):
         nonlocal n, t_last
-        if gps is not None:
-            set_gps(gps)
-        act = step(sensor, truth)
-        append(log_row())
+        act = tick(sensor, truth, gps, append)
         n += 1
         if not n % 2000:
             now = time.perf_counter()

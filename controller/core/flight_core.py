@@ -405,6 +405,19 @@ class FlightCore:
     _i_thrust = VEHICLE_LOG_COLUMNS.index("thrust_cmd_N")
     _i_u1 = VEHICLE_LOG_COLUMNS.index("u1")
 
+    def tick(self, sensor, truth=None, gps=None, log: Callable[[tuple], object] | None = None):
+        """The vehicle's tick, the one body the vehicle process, the in-memory runner and the
+        test harness fly: the latest ``GpsFrame`` (None: none yet), ``step``, then ``log`` (a
+        ``TickLog.append`` or ``list.append``) gets the tick's row of VEHICLE_LOG_COLUMNS.
+        Returns the actuator frame that answers ``sensor``."""
+        if gps is not None:
+            self.last_gps = gps
+            self.estimator.gps(gps)
+        act = self.step(sensor, truth)
+        if log is not None:
+            log(self._log)
+        return act
+
     def step(self, sensor, truth=None):
         """One tick: a ``SensorFrame`` (and the latest ``GroundTruthFrame`` or None) in, the
         actuator frame that answers it out."""

@@ -166,6 +166,7 @@ class Vehicle:
         """Fly until stopped; 0 on a clean stop. ``max_wall_s`` / ``max_ticks`` end the loop
         (tests, batch runs)."""
         core, end, ground, log = self.core, self.end, self.ground, self.log
+        log_append = log.append if log is not None else None
         start = time.monotonic()
         ticks = 0
         self.say(f"on {self.hil_url} ({self.setup.estimator} estimator, geometry "
@@ -179,15 +180,12 @@ class Vehicle:
             if end.other_messages:
                 self._other_messages()
             if sensor is not None:
-                core.set_gps(end.latest_gps)
-                act = core.step(sensor, end.latest_truth)
+                act = core.tick(sensor, end.latest_truth, end.latest_gps, log_append)
                 if logged:  # the tlogs' simulation clock
                     self.link.log_time_us(sensor.t_us)
                     if ground is not None:
                         ground.log_time_us(sensor.t_us)
                 end.answer(act)
-                if log is not None:
-                    log.append(core.log_row())
                 if self._last_sensor_wall is None:
                     self.say(f"sensor data flowing (first frame at {sensor.t_us} µs)")
                 self._last_sensor_wall = now

@@ -65,15 +65,12 @@ def fly(plant_setup, vehicle_setup: VehicleSetup, *, truth_interval_us: int | No
             s = ctl.poll(0.0)
             if s is None:
                 raise AssertionError(f"no sensor frame on the vehicle side at {sensor.t_us} µs")
-            core.set_gps(ctl.latest_gps)
-            act = core.step(s, ctl.latest_truth)
-            ctl.answer(act)
+            ctl.answer(core.tick(s, ctl.latest_truth, ctl.latest_gps, veh_rows.append))
             reply = sim_end.poll_reply(0.0)
             if reply is None:
                 raise AssertionError(f"no reply on the plant side at {sensor.t_us} µs")
             sim.advance(reply)
             plant_rows.append(sim.truth_row())
-            veh_rows.append(core.log_row())
         accel_bias = sim.imu.accel_bias_m_s2
     cols: dict[str, np.ndarray] = {}
     p = np.array(plant_rows, dtype=float)

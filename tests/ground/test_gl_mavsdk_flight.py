@@ -41,9 +41,7 @@ class Flight:
 
     def tick(self, _dt_s: float) -> None:
         sensor, gps, truth = self.sim.frames()
-        if gps is not None:
-            self.core.set_gps(gps)
-        self.sim.advance(self.core.step(sensor, truth))
+        self.sim.advance(self.core.tick(sensor, truth, gps))
 
     def true_euler_deg(self) -> tuple[float, float, float]:
         return tuple(math.degrees(a) for a in euler_zyx(self.sim.state.q_NB))

@@ -38,8 +38,7 @@ def flight(tmp_path_factory) -> Path:
     wall = [0.0]
 
     def answer(sensor, truth, gps):
-        core.set_gps(gps)
-        act = core.step(sensor, truth)
+        act = core.tick(sensor, truth, gps)
         gl.log_time_us(sensor.t_us)
         wall[0] += 1e-3  # the ground link on a clock of its own: 1 ms per tick
         gl.service(wall[0])
