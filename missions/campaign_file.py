@@ -35,7 +35,7 @@ import json
 import math
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -47,16 +47,14 @@ from missions.campaign_params import (
     draw_sample,
     parameter_spec,
 )
+from missions.metrics import PAPER
 from missions.mission_file import (
     MissionError,
     mission_from_tables,
     resolve_mission_path,
 )
 
-# The flight's figures (one row per flight) and the paper's: issue 4 set them from the paper
-# (Fig. 5: set point "in less than 0.2 s" -> 90 % rise within 0.21 s, "very few overshoots"
-# -> <= 6 %, the error against q_c over each pulse window <= 3 deg RMS and 4.5 deg max; Fig. 7
-# with the payload absorbed: tilt below 1 deg).
+# The flight's figures (one row per flight) and the paper's (``missions.metrics.PAPER``).
 METRICS: tuple[tuple[str, str, str], ...] = (
     ("rms_err_deg", "deg", "worst pulse: RMS error vs q_c"),
     ("max_err_deg", "deg", "worst pulse: max error vs q_c"),
@@ -68,13 +66,7 @@ METRICS: tuple[tuple[str, str, str], ...] = (
     ("flight_rms_err_deg", "deg", "RMS error vs q_c over the whole flight"),
 )
 METRIC_NAMES = tuple(m[0] for m in METRICS)
-PAPER_CRITERIA: dict[str, float] = {
-    "rise_time_s": 0.21,
-    "overshoot_pct": 6.0,
-    "rms_err_deg": 3.0,
-    "max_err_deg": 4.5,
-    "hover_tilt_deg": 1.0,
-}
+PAPER_CRITERIA: dict[str, float] = asdict(PAPER)
 MAX_SAMPLES = 1_000_000
 _CAMPAIGN_KEYS = ("name", "description", "mission", "laws", "samples", "seed", "perturbation_t_s")
 _DIST_KEYS = {

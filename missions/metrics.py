@@ -27,6 +27,24 @@ import numpy as np
 from missions.attitude_arrays import angle_between_deg, euler_zyx_deg
 
 STEP_THRESHOLD_DEG = 0.5  # a change of the reference roll larger than this is a step
+STEP_WINDOW_S = 0.35  # a step's response is judged until the next one (the paper's pulses)
+
+
+@dataclass(frozen=True)
+class PaperFigures:
+    """The paper's claims for its flight tests, the thresholds every test and campaign judges
+    against (Fig. 5: the set point is reached "in less than 0.2 s" -> 90 % rise within
+    0.21 s, "very few overshoots" -> at most 6 %, the error against q_c over each pulse window
+    at most 3 deg RMS and 4.5 deg max; Fig. 7, the payload absorbed: tilt below 1 deg)."""
+
+    rise_time_s: float = 0.21
+    overshoot_pct: float = 6.0
+    rms_err_deg: float = 3.0
+    max_err_deg: float = 4.5
+    hover_tilt_deg: float = 1.0
+
+
+PAPER = PaperFigures()
 SETTLE_AFTER_EVENT_S = 2.0  # steady windows start this long after an event
 U_SATURATED = 0.995  # an ESC command at or above this is a saturated rotor
 
@@ -105,6 +123,63 @@ def step_response(
     rise = float(t[reached[0]] - step.t_s) if len(reached) else None
     overshoot = max(0.0, float(progress.max() - 1.0) * 100.0) if len(progress) else None
     return {"rise_time_s": rise, "overshoot_pct": overshoot}
+
+
+@dataclass(frozen=True)
+class StepFigures:
+    """One roll step's response: at ``t_s`` from ``from_deg`` to ``to_deg``; ``rise_s`` to
+    90 % (inf if never reached in the window); ``overshoot_pct`` of the step."""
+
+    t_s: float
+    from_deg: float
+    to_deg: float
+    rise_s: float
+    overshoot_pct: float
+
+
+def roll_step_figures(tel: Any, t0_s: float, t1_s: float, *, window_s: float = STEP_WINDOW_S,
+                      source: str = "true_") -> list[StepFigures]:
+    """Rise and overshoot of the roll (true, or the estimate's with ``source`` "est_") over
+    ``window_s`` after every step of the reference roll in [t0, t1). ``tel``: a ``Telemetry``
+    (or anything with ``t_s``, ``column``)."""
+    t = tel.t_s
+    roll = tel.column(f"{source}roll_deg")
+    out = []
+    for step in find_roll_steps(tel):
+        if not t0_s <= step.t_s < t1_s:
+            continue
+        end = int(np.searchsorted(t, step.t_s + window_s))
+        r = step_response(tel, step, end, roll)
+        rise = math.inf if r["rise_time_s"] is None else r["rise_time_s"]
+        out.append(StepFigures(step.t_s, step.from_deg, step.to_deg, rise, r["overshoot_pct"]))
+    return out
+
+
+def pulse_windows(t_start_s: float, count: int, width_s: float, gap_s: float,
+                  window_s: float = 0.7) -> list[tuple[float, float]]:
+    """[t0, t1) of each of ``count`` pulses from ``t_start_s``: ``window_s`` from its start."""
+    return [(t_start_s + k * (width_s + gap_s), t_start_s + k * (width_s + gap_s) + window_s)
+            for k in range(count)]
+
+
+def window_error_deg(tel: Any, t0_s: float, t1_s: float, against: str = "cmd_",
+                     source: str = "true_") -> tuple[float, float]:
+    """RMS and max [deg] of the geodesic angle of the attitude (true, or ``source`` "est_") to
+    q_c (or q_r, ``against`` "ref_") over [t0, t1)."""
+    sl = _window(tel.t_s, t0_s, t1_s)
+    err = angle_between_deg(tel.quat(source)[sl], tel.quat(against)[sl])
+    return _rms(err), float(err.max())
+
+
+def mean_over(tel: Any, name: str, t0_s: float, t1_s: float) -> float:
+    """Mean of column ``name`` over [t0, t1)."""
+    return float(np.mean(tel.column(name)[_window(tel.t_s, t0_s, t1_s)]))
+
+
+def tilt_from_vertical_deg(tel: Any, source: str = "true_") -> np.ndarray:
+    """Angle of the body z axis (true, or ``source`` "est_") from the vertical [deg]."""
+    x, y = tel.column(f"{source}qx"), tel.column(f"{source}qy")
+    return np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
 
 
 def _rms(x: np.ndarray) -> float:

@@ -11,6 +11,7 @@ from campaign_helpers import CAMPAIGN, write_campaign
 from missions.campaign_file import CampaignError, load_campaign
 from missions.campaign_report import meets, spearman
 from missions.campaign_store import RESULTS_FILE, open_store, read_rows
+from missions.metrics import PAPER
 
 
 def _row(campaign, k: int, **figures) -> dict:
@@ -59,7 +60,7 @@ def test_a_folder_of_another_campaign_is_refused(tmp_path):
 
 
 def test_a_flight_meets_the_figures_only_if_it_flew_and_every_metric_is_within():
-    crit = {"rise_time_s": 0.21, "overshoot_pct": 6.0}
+    crit = {"rise_time_s": PAPER.rise_time_s, "overshoot_pct": PAPER.overshoot_pct}
     assert meets({"status": "ok", "rise_time_s": 0.2, "overshoot_pct": 6.0}, crit) == {
         "rise_time_s": True,
         "overshoot_pct": True,

@@ -7,12 +7,12 @@ vehicle is armed before the first frame (the runner's flow): flight start is tic
 
 ``fly`` returns the joined per-tick logs as numpy columns (plant columns prefixed as they are,
 vehicle columns as in ``VEHICLE_LOG_COLUMNS``; the vehicle's ``u1..u4`` become ``cmd_u1..``),
-plus a few metric helpers used by the acceptance tests.
+which ``missions.metrics`` (the one place of every figure and of the paper's thresholds)
+judges as it judges a run's telemetry.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,6 +32,10 @@ class Flight:
     counters: dict = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def column(self, name: str) -> np.ndarray:
+        """As ``missions.metrics.Telemetry.column``: the metrics functions take a Flight."""
         return self.columns[name]
 
     @property
@@ -93,74 +97,3 @@ def fly(plant_setup, vehicle_setup: VehicleSetup, *, truth_interval_us: int | No
     counters = {"link_vehicle": veh_link.counters.snapshot(), "core": core.counters.as_dict(),
                 "accel_bias_m_s2": accel_bias}
     return Flight(cols, core, counters)
-
-
-# -- metrics ---------------------------------------------------------------------------------
-def angle_deg(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
-    """Geodesic angle ‖qa⁻¹ qb‖_SO(3) (paper eq. 6) row-wise [deg]."""
-    aw, ax, ay, az = qa.T
-    bw, bx, by, bz = qb.T
-    ew = aw * bw + ax * bx + ay * by + az * bz
-    ex = aw * bx - ax * bw - ay * bz + az * by
-    ey = aw * by + ax * bz - ay * bw - az * bx
-    ez = aw * bz - ax * by + ay * bx - az * bw
-    return np.degrees(2 * np.arctan2(np.sqrt(ex * ex + ey * ey + ez * ez), np.abs(ew)))
-
-
-def tilt_deg(f: Flight, source: str = "true_") -> np.ndarray:
-    """Angle of the body z axis from the vertical [deg], of the true attitude or the
-    estimate (``source`` "est_")."""
-    x, y = f[f"{source}qx"], f[f"{source}qy"]
-    return np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
-
-
-@dataclass(frozen=True)
-class StepFigures:
-    t_step_s: float
-    from_deg: float
-    to_deg: float
-    rise_s: float  # time to 90 % of the step (inf if never)
-    overshoot_pct: float
-
-
-def roll_steps(f: Flight, t0_s: float, t1_s: float, *, window_s: float = 0.35,
-               source: str = "true_") -> list[StepFigures]:
-    """Figures of every step of the reference roll in [t0, t1): rise to 90 % and overshoot
-    of the roll (true, or the estimate's with ``source`` "est_"), over ``window_s`` after the
-    step (the next step comes after 0.35 s)."""
-    t = f.t_s
-    ref = f["ref_roll_deg"]
-    roll = f[f"{source}roll_deg"]
-    jumps = np.nonzero(np.abs(np.diff(ref)) > 0.5)[0] + 1
-    out = []
-    for i in jumps:
-        if not t0_s <= t[i] < t1_s:
-            continue
-        a, b = ref[i - 1], ref[i]
-        sl = (t >= t[i]) & (t < t[i] + window_s)
-        prog = (roll[sl] - a) / (b - a)
-        reached = np.nonzero(prog >= 0.9)[0]
-        rise = float(t[sl][reached[0]] - t[i]) if len(reached) else math.inf
-        out.append(StepFigures(float(t[i]), float(a), float(b), rise,
-                               max(0.0, float(prog.max() - 1.0) * 100.0)))
-    return out
-
-
-def pulse_windows(t_start_s: float, count: int, width_s: float, gap_s: float,
-                  window_s: float = 0.7) -> list[tuple[float, float]]:
-    return [(t_start_s + k * (width_s + gap_s), t_start_s + k * (width_s + gap_s) + window_s)
-            for k in range(count)]
-
-
-def window_error(f: Flight, t0: float, t1: float, against: str = "cmd_",
-                 source: str = "true_") -> tuple[float, float]:
-    """RMS and max of the attitude's (true, or ``source`` "est_") angle to q_c (or q_r,
-    ``against`` "ref_") over [t0, t1) [deg]."""
-    sl = (f.t_s >= t0) & (f.t_s < t1)
-    err = angle_deg(f.quat(source)[sl], f.quat(against)[sl])
-    return float(np.sqrt(np.mean(err ** 2))), float(err.max())
-
-
-def mean_over(f: Flight, name: str, t0: float, t1: float) -> float:
-    sl = (f.t_s >= t0) & (f.t_s < t1)
-    return float(np.mean(f[name][sl]))

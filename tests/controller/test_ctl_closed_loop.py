@@ -22,19 +22,16 @@ import math
 
 import numpy as np
 import pytest
-from ctl_harness import (
-    angle_deg,
-    fly,
-    mean_over,
-    pulse_windows,
-    roll_steps,
-    tilt_deg,
-    window_error,
-)
+from ctl_harness import fly
 
 from controller.core.setup import VehicleSetup
 from controller.law.events import AdaptationSwitch, AttitudeStep, HeightStep, RollPulses
 from controller.law.params import DesignParams
+from missions.attitude_arrays import angle_between_deg as angle_deg
+from missions.metrics import PAPER, mean_over, pulse_windows
+from missions.metrics import roll_step_figures as roll_steps
+from missions.metrics import tilt_from_vertical_deg as tilt_deg
+from missions.metrics import window_error_deg as window_error
 from plant.model.events import AttachPayload
 from plant.model.setup import PlantSetup
 
@@ -43,10 +40,10 @@ WIDTH_S, GAP_S = 0.35, 1.0
 ROUGH = DesignParams(inertia_kg_m2=(3.9e-3, 3.9e-3, 7.2e-3), thrust_coefficient_N_s2=7.241e-6)
 
 # acceptance limits (issue 4)
-RISE_S = 0.21
-OVERSHOOT_PCT = 6.0
-RMS_DEG = 3.0
-MAX_DEG = 4.5
+RISE_S = PAPER.rise_time_s
+OVERSHOOT_PCT = PAPER.overshoot_pct
+RMS_DEG = PAPER.rms_err_deg
+MAX_DEG = PAPER.max_err_deg
 HOVER_OFFSET_DEG = 0.3
 
 

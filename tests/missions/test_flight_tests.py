@@ -11,7 +11,7 @@ from __future__ import annotations
 import pytest
 
 from missions.demo import _from_second_adaptive_pulse
-from missions.metrics import summarize_steps
+from missions.metrics import PAPER, summarize_steps
 from missions.mission_file import load_mission
 from missions.runner import RunOptions, run_mission
 
@@ -51,10 +51,10 @@ def test_flight_test_1_adaptation_restores_the_nominal_figures(ft1, source):
     # issue's nominal figures); the truth also carries the estimator's fixed error
     slack = 0.0 if source == "imu_estimate" else 1.0
     assert steps["steps"] == 6
-    assert steps["rise_time_max_s"] <= 0.21
-    assert steps["overshoot_max_pct"] <= 6.0 + 2.0 * slack
-    assert max(p["rms_vs_cmd_deg"] for p in pulses) <= 3.0 + 0.5 * slack
-    assert max(p["max_vs_cmd_deg"] for p in pulses) <= 4.5 + slack
+    assert steps["rise_time_max_s"] <= PAPER.rise_time_s
+    assert steps["overshoot_max_pct"] <= PAPER.overshoot_pct + 2.0 * slack
+    assert max(p["rms_vs_cmd_deg"] for p in pulses) <= PAPER.rms_err_deg + 0.5 * slack
+    assert max(p["max_vs_cmd_deg"] for p in pulses) <= PAPER.max_err_deg + slack
     base = next(s for s in ft1["tracking"]["segments"] if not s["adaptive"])
     after = next(s for s in ft1["tracking"]["segments"] if s["adaptive"])
     assert after["rms_vs_cmd_deg"] < base["rms_vs_cmd_deg"]
@@ -86,7 +86,7 @@ def test_flight_test_2_pulses_with_the_payload_meet_the_nominal_figures(ft2):
     steps = summarize_steps(m["steps"], adaptive=True)
     pulses = [p for p in m["pulses"] if p["adaptive"]]
     assert steps["steps"] == 8
-    assert steps["rise_time_max_s"] <= 0.21
-    assert steps["overshoot_max_pct"] <= 6.0
-    assert max(p["rms_vs_cmd_deg"] for p in pulses) <= 3.0
-    assert max(p["max_vs_cmd_deg"] for p in pulses) <= 4.5
+    assert steps["rise_time_max_s"] <= PAPER.rise_time_s
+    assert steps["overshoot_max_pct"] <= PAPER.overshoot_pct
+    assert max(p["rms_vs_cmd_deg"] for p in pulses) <= PAPER.rms_err_deg
+    assert max(p["max_vs_cmd_deg"] for p in pulses) <= PAPER.max_err_deg

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 import pytest
-from ctl_harness import fly, mean_over, roll_steps
+from ctl_harness import fly
 
 from controller.core import flight_core
 from controller.core.parameters import PARAM_SPECS
@@ -24,6 +24,8 @@ from controller.law.events import RollPulses
 from controller.law.param_table import MAX_NAME_LEN, ParamTable
 from controller.peers.lee import LEE_PARAM_SPECS, LeeGains, LeeGeometric, lee_gains
 from controller.peers.px4 import PX4_PARAM_SPECS, Px4Cascade, Px4Gains, px4_gains
+from missions.metrics import mean_over
+from missions.metrics import roll_step_figures as roll_steps
 from plant.model.events import AttachPayload
 from plant.model.setup import PlantSetup
 
