@@ -1,4 +1,4 @@
-"""The whole loop's speed (issue 6): full SITL over UDP against a bare ping-pong, the same
+"""The whole loop's speed: full SITL over UDP against a bare ping-pong, the same
 flight in memory, real-time pacing, and the memory of each process.
 
 * ``sitl_udp_us`` / ``sitl_udp_rtf``: the plant and the vehicle as two processes, lockstep at

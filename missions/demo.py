@@ -56,7 +56,7 @@ def _sources(metrics: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
 def _from_second_adaptive_pulse(m: dict[str, Any]) -> dict[str, Any]:
     """The metrics with the first pulse after the switch-on left out: the adaptation learns
     Λ̂ from that pulse (hover alone does not excite it), the nominal figures hold from the
-    second on (the issue's criterion)."""
+    second on (the criterion of docs/results.md)."""
     adaptive = sorted(p["t_s"] for p in m["pulses"] if p["adaptive"])
     if len(adaptive) < 2:
         return m

@@ -115,7 +115,7 @@ def _paper_law(core: FlightCore) -> AttitudeLaw:
                          core._switch())
 
 
-# Control laws by VehicleSetup.law; issue 6 registers "px4" and "lee" here.
+# Control laws by VehicleSetup.law: the paper's and the peer laws "px4" and "lee".
 def _px4_law(core: FlightCore) -> AttitudeLaw:
     return Px4Cascade(core.design, core.geometry, core.dt, px4_gains(core.params.get))
 

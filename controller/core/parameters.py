@@ -69,7 +69,7 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("EST_MAG_DECL", 0.05945, -3.1416, 3.1416, "rad", "magnetic declination"),
     ParamSpec("EST_HGT_W", 1.0, 0.1, 20.0, "rad/s", "baro/accel height filter crossover"),
     ParamSpec("EST_GND_ALT", 488.0, -500.0, 9000.0, "m", "ground altitude AMSL (baro reference)"),
-    # the peer laws of the comparison (issue 6): their modules own their defaults
+    # the peer laws of the comparison: their modules own their defaults
     *PX4_PARAM_SPECS,
     *LEE_PARAM_SPECS,
 )
