@@ -8,6 +8,9 @@ def _with(mission_lines: str = "", extra: str = "") -> str:
 # one entry per kind of mistake: (the file, words the message must contain)
 BAD = {
     "not TOML": ("[mission\nduration_s = 1", ["not valid TOML"]),
+    "repeated key": (
+        _with("seed = 1\nseed = 2"), ["not valid TOML", "line 4", "seed", "[mission]", "twice"]
+    ),
     "unknown key": (_with("speed = 3"), ["[mission]", "speed", "unknown key", "duration_s"]),
     "wrong type": (_with('seed = "seven"'), ["seed", "'seven'", "whole number"]),
     "out of range": (_with("start_height_m = 250.0"), ["start_height_m", "250.0", "100"]),

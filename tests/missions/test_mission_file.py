@@ -100,3 +100,24 @@ def test_each_kind_of_mistake_names_file_key_value_and_rule(kind):
 def test_an_unknown_mission_name_lists_the_shipped_ones():
     with pytest.raises(MissionError, match="flight-test-1"):
         load_mission("flight-test-9")
+
+
+def test_a_file_that_is_not_utf8_is_named_with_the_byte_offset(tmp_path):
+    # GIVEN a mission whose name holds a Latin-1 byte (0xE9) at byte offset 19, line 2
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(b'[mission]\nname = "d\xe9mo"\nduration_s = 1.0\n')
+    # WHEN loaded THEN a MissionError (not a traceback) names the file, byte and offset
+    with pytest.raises(MissionError) as err:
+        load_mission(path)
+    message = str(err.value)
+    for word in (str(path), "not UTF-8", "0xe9", "byte offset 19", "line 2"):
+        assert word in message, message
+
+
+def test_a_directory_is_named_as_a_directory_not_a_missing_file(tmp_path):
+    # GIVEN a directory named like a mission WHEN loaded THEN the error says what it is
+    folder = tmp_path / "flight.toml"
+    folder.mkdir()
+    with pytest.raises(MissionError, match="is a directory") as err:
+        load_mission(folder)
+    assert "no such file" not in str(err.value)
