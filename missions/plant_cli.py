@@ -5,8 +5,8 @@
                                               # px4 policy, quad-X order, ground start
 
 The plant is the server of the link (PX4 convention) and the clock master. Command-line
-values override the mission file's (``--px4`` sets its four values, explicit flags win
-over it); without a mission the defaults of DESIGN §5 fly. At the
+values override the mission file's (its setup, ``mode`` and ``policy``; ``--px4`` sets its
+four values, explicit flags win over it); without a mission the defaults of DESIGN §5 fly. At the
 end it prints how the run ended, the link counters and, last, the flight's verdict
 (``missions.verdict``: ok, lost control, link lost, aborted). Exit status 0 only when the
 verdict is ok (mission duration reached, or the peer left when no duration was set, with no
@@ -97,6 +97,19 @@ def url_is_json(url: str | None) -> bool:
     return bool(url) and url.startswith("json:")
 
 
+def link_choices(args: argparse.Namespace) -> tuple[str, str]:
+    """(mode, policy): the flags, else ``--px4``'s policy, else the mission file's, else
+    lockstep and strict."""
+    mission = None
+    if args.mission and (args.mode is None or args.policy is None):
+        from missions.mission_file import load_mission
+
+        mission = load_mission(args.mission)
+    mode = args.mode or (mission.mode if mission else "lockstep")
+    policy = args.policy or ("px4" if args.px4 else mission.policy if mission else "strict")
+    return mode, policy
+
+
 def build_setup(args: argparse.Namespace):
     """The ``PlantSetup`` of the mission (if any) with the command-line overrides."""
     from plant.model.setup import PlantSetup
@@ -154,13 +167,12 @@ def main(args: argparse.Namespace) -> int:
             return 2
     try:
         setup = build_setup(args)
+        mode, policy = link_choices(args)
     except (ValueError, TypeError, OSError) as exc:
         print(f"quadhil plant: {exc}", file=sys.stderr)
         return 2
     if url_is_json(args.hil):
         return _serve_json(args, setup, args.hil)
-    policy = args.policy or ("px4" if args.px4 else "strict")
-    mode = args.mode or "lockstep"
     url = args.hil or DEFAULT_HIL
     if mode == "lockstep" and policy == "px4" and setup.rate_hz > 1000:
         print("quadhil plant: note: PX4 expects 250 Hz sensor data", file=sys.stderr)

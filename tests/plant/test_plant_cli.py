@@ -42,3 +42,16 @@ def test_bad_flag_value_is_refused_by_the_setup():
     # GIVEN a hover start below the airframe's legs WHEN built THEN the setup names it
     with pytest.raises(ValueError, match="start_height_m"):
         cli.build_setup(_args("--start-height-m", "0.01"))
+
+
+def test_the_mission_files_mode_and_policy_fly_unless_a_flag_says_otherwise(tmp_path):
+    # GIVEN a mission asking for real time with the px4 policy
+    mission = tmp_path / "rt.toml"
+    mission.write_text('[mission]\nduration_s = 1.0\nmode = "realtime"\npolicy = "px4"\n')
+    # WHEN the plant's link choices are made THEN the mission's, flags winning over it;
+    # without a mission: lockstep, strict
+    assert cli.link_choices(_args("--mission", str(mission))) == ("realtime", "px4")
+    assert cli.link_choices(_args("--mission", str(mission), "--mode", "lockstep",
+                                  "--policy", "strict")) == ("lockstep", "strict")
+    assert cli.link_choices(_args()) == ("lockstep", "strict")
+    assert cli.link_choices(_args("--px4")) == ("lockstep", "px4")
