@@ -36,6 +36,11 @@ def _route_mavsdk_log(path: str | os.PathLike):
     return log
 
 
+def _name(result: Any) -> str:
+    """A MAVSDK result by name (its enums are IntEnums: formatted, they print the number)."""
+    return getattr(result, "name", None) or str(result)
+
+
 class DriverError(RuntimeError):
     """A step of driving the vehicle failed; the message names the step and the result."""
 
@@ -71,7 +76,7 @@ class VehicleDriver:
         try:
             result = self._mavsdk.add_any_connection(url)
             if result != ConnectionResult.SUCCESS:
-                raise DriverError(f"MAVSDK: cannot open {url}: {result}")
+                raise DriverError(f"MAVSDK: cannot open {url}: {_name(result)}")
             system = self._mavsdk.first_autopilot(connect_timeout_s)
             if system is None:
                 raise DriverError(

@@ -31,3 +31,16 @@ def test_the_runners_driver_connects_with_either_spelling(spelling, tmp_path):
 def test_a_malformed_vehicle_url_is_refused_naming_it():
     with pytest.raises(DriverError, match="udpin:nowhere"):
         VehicleDriver("udpin:nowhere")
+
+
+def test_a_port_mavsdk_cannot_bind_is_refused_with_the_results_name(tmp_path):
+    # GIVEN the port already bound by another socket
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        port = taken.getsockname()[1]
+        # WHEN the driver is told to listen there THEN MAVSDK's result is named, not numbered
+        with pytest.raises(DriverError, match=r"cannot open udpin://127\.0\.0\.1:\d+: BIND_ERROR$"):
+            VehicleDriver(f"udpin:127.0.0.1:{port}", connect_timeout_s=1.0,
+                          log_path=tmp_path / "mavsdk.log")
