@@ -9,11 +9,13 @@ timestamp). The sender's timestamp never goes backwards: it is max(previous + 1,
 clock), as the MAVLink 2 signing spec asks, and it also follows timestamps received with a
 good signature (as pymavlink does).
 
-On receive (``Verifier.check``), per stream (link_id, sysid, compid) as in pymavlink's
+On receive (``Verifier.check``): the signature must match our key, else the frame is a bad
+signature (signed with another key, or forged: its timestamp cannot be trusted, so it is never
+judged a replay); then, per stream (link_id, sysid, compid) as in pymavlink's
 ``check_signature``: a timestamp not newer than the stream's last one is a replay; a new
-stream more than one minute behind our own timestamp is a replay; otherwise the signature
-must match. Unlike pymavlink, a stream's timestamp is only advanced by a frame whose
-signature is good, so a forged frame cannot lock out the real sender.
+stream more than one minute behind our own timestamp is a replay. Unlike pymavlink, a
+stream's timestamp is only advanced by a frame whose signature is good, so a forged frame
+cannot lock out the real sender.
 
 The secret key is 32 bytes, given as bytes, as 64 hex digits, or as a file holding either.
 """
@@ -152,20 +154,48 @@ class Verifier:
 
     def check(self, frame: bytes) -> str:
         """``frame`` is a complete signed MAVLink 2 frame (flag set, 13-byte block at the end)."""
-        link_id = frame[-13]
+        h = self._key_hash.copy()
+        h.update(frame[:-6])
+        if h.digest()[:6] != frame[-6:]:
+            return "bad_signature"  # another key (or forged): its timestamp means nothing
         ts = int.from_bytes(frame[-12:-6], "little")
-        key = (link_id, frame[5], frame[6])
+        key = (frame[-13], frame[5], frame[6])
         last = self.streams.get(key)
         if last is not None:
             if ts <= last:
                 return "replay"
         elif ts + NEW_STREAM_TOLERANCE < self.state.timestamp:
             return "replay"
-        h = self._key_hash.copy()
-        h.update(frame[:-6])
-        if h.digest()[:6] != frame[-6:]:
-            return "bad_signature"
         self.streams[key] = ts
         if ts > self.state.timestamp:
             self.state.timestamp = ts
         return "ok"
+
+
+class RejectNotice:
+    """What a link's signing rejects tell its user: a line when they first come, then at
+    most one every ``interval_s`` [s] while more keep coming (with the counts since the last
+    line). ``due(counters, now_s)`` takes live ``LinkCounters`` and a clock reading [s]."""
+
+    __slots__ = ("_next_s", "_seen", "interval_s")
+
+    def __init__(self, interval_s: float = 10.0):
+        self.interval_s = interval_s
+        self._seen = (0, 0, 0)
+        self._next_s = -float("inf")
+
+    def due(self, counters, now_s: float) -> str | None:
+        seen = (counters.bad_signature_rejects, counters.unsigned_rejects,
+                counters.replay_rejects)
+        if seen == self._seen or now_s < self._next_s:
+            return None
+        bad, unsigned, replay = (a - b for a, b in zip(seen, self._seen, strict=True))
+        self._seen, self._next_s = seen, now_s + self.interval_s
+        parts = []
+        if bad:
+            parts.append(f"{bad} signed with another key (is the signing key the peer's?)")
+        if unsigned:
+            parts.append(f"{unsigned} unsigned (the peer has no signing key)")
+        if replay:
+            parts.append(f"{replay} replayed (timestamps not newer than the last)")
+        return "refused frames: " + "; ".join(parts)

@@ -12,6 +12,8 @@ One loop, one thread (like PX4's mc_att_control module around its AttitudeContro
   (``/dev/ttyACM0,921600``) works the same way.
 * With ``estimator = "truth"`` the plant is asked for HIL_STATE_QUATERNION at the tick rate
   (COMMAND_LONG SET_MESSAGE_INTERVAL), once sensor data flows.
+* Signing: frames the HIL link refuses (another key, unsigned, replayed) are said on stderr
+  and in a STATUSTEXT when they first come, then at most every 10 s while they continue.
 * Link lost: no sensor frame for ``link_timeout_s`` (1 s) of wall time once it flowed: the
   vehicle disarms and says so (stderr and STATUSTEXT), then waits for a new plant.
 * The ground link, if URLs are given: ``GroundLink(urls, vehicle=core)``, serviced once per
@@ -43,6 +45,7 @@ from controller.vehicle.ground_link_streams import local_ne_m
 from hil_bridge.link import MavLink
 from hil_bridge.lockstep import ControllerEnd
 from hil_bridge.records import ActuatorFrame
+from hil_bridge.signing import RejectNotice
 from hil_bridge.ticklog import TickLog
 from hil_bridge.transport import open_transport
 
@@ -51,6 +54,7 @@ MAV_SEVERITY_WARNING = 4
 POLL_S = 0.002  # longest wait for a sensor frame before the ground link is serviced
 IDLE_POLL_S = 0.05  # without a ground link (poll returns as soon as a frame comes)
 TRUTH_REQUEST_S = 1.0  # repeat the truth-stream request this often while none arrives
+REJECTS_CHECK_S = 0.25  # look at the HIL link's signing rejects this often (said: 10 s at most)
 _NAN = float("nan")
 OBSERVED_PLANT_COLUMNS: tuple[str, ...] = (
     "t_us",
@@ -146,6 +150,8 @@ class Vehicle:
         self.first_loss_in_flight_s: float | None = None
         self._last_sensor_wall: float | None = None
         self._truth_requested_wall = -1e9
+        self._rejects = RejectNotice() if self.link.signing is not None else None
+        self._rejects_check = 0.0
 
     # -- control -------------------------------------------------------------------------
     def stop(self) -> None:
@@ -206,6 +212,11 @@ class Vehicle:
                 if flying and self.duration_us is not None:
                     self.say("the mission cannot be completed without the plant")
                     return 1
+            if self._rejects is not None and now >= self._rejects_check:
+                self._rejects_check = now + REJECTS_CHECK_S
+                text = self._rejects.due(self.link.counters, now)
+                if text is not None:
+                    self.status(f"HIL link: {text}")
             if ground is not None:
                 ground.service(now)
             if max_ticks is not None and ticks >= max_ticks:

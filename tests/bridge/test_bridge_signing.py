@@ -115,6 +115,25 @@ def test_new_stream_more_than_a_minute_old_is_a_replay():
     assert sim.counters.snapshot().replay_rejects == 1
 
 
+def test_frames_signed_with_another_key_are_bad_signatures_whatever_their_timestamp():
+    # GIVEN a stream already heard with our key, then frames of the same stream signed with
+    # another key: one older than the stream's last, one of a new stream two minutes old
+    a, b = memory_pair()
+    sim = MavLink(a, 1, 200, signing=KEY)
+    for key, link_id, ago_s in ((KEY, 3, 0), (OTHER, 3, 30), (OTHER, 4, 120)):
+        mav = mavlink.MAVLink(None, 1, 1)
+        mav.signing.secret_key = key
+        mav.signing.sign_outgoing = True
+        mav.signing.link_id = link_id
+        mav.signing.timestamp = signing_timestamp_now() - ago_s * 100_000
+        b.send(mavlink.MAVLink_hil_actuator_controls_message(9, [0.5] * 16, 129, 1).pack(mav))
+    # WHEN received THEN the good one passes and both others are bad signatures, not
+    # replays (a timestamp under a signature that does not check means nothing)
+    assert [x.t_us for x in _deliver(sim)] == [9]
+    snap = sim.counters.snapshot()
+    assert (snap.bad_signature_rejects, snap.replay_rejects) == (2, 0)
+
+
 def test_accept_unsigned_lets_unsigned_frames_through_but_checks_signed_ones():
     cfg = SigningConfig(key=KEY, accept_unsigned=True)
     sim, veh_plain = _pair(cfg, None)
@@ -136,3 +155,21 @@ def test_key_spellings(tmp_path):
         load_key("deadbeef")
     with pytest.raises(ValueError, match="32 bytes"):
         load_key(b"x" * 31)
+
+
+def test_reject_notice_says_it_once_then_at_most_every_interval_with_the_new_counts():
+    # GIVEN a link's counters and a notice with a 10 s interval, on an injected clock
+    from hil_bridge.counters import LinkCounters
+    from hil_bridge.signing import RejectNotice
+
+    c, notice = LinkCounters(), RejectNotice(interval_s=10.0)
+    assert notice.due(c, 0.0) is None  # nothing refused: nothing said
+    # WHEN frames of another key keep coming THEN said at once, then not before 10 s
+    c.bad_signature_rejects = 3
+    assert notice.due(c, 1.0) == (
+        "refused frames: 3 signed with another key (is the signing key the peer's?)")
+    c.bad_signature_rejects, c.unsigned_rejects = 50, 2
+    assert notice.due(c, 5.0) is None and notice.due(c, 10.9) is None
+    said = notice.due(c, 11.0)
+    assert said.startswith("refused frames: 47 signed with another key") and "2 unsigned" in said
+    assert notice.due(c, 30.0) is None  # nothing new: nothing said
