@@ -148,7 +148,8 @@ class LinkCountersSnapshot:
     MAVLink 2 incompat flags), ``unknown_msgid`` (id outside the common dialect),
     ``bytes_skipped`` (every byte not part of a delivered frame), ``decode_errors``,
     ``invalid_values`` (NaN/inf in a HIL record), ``seq_lost`` (gaps in the peer's sequence
-    numbers). Access: ``foreign_sysid`` (frames from another system id than the peer's),
+    numbers; a frame that comes late, reordered, is taken off again; duplicates are not).
+    Access: ``foreign_sysid`` (frames from another system id than the peer's),
     ``foreign_peer`` (datagrams from another address, or connections refused while a peer is
     served), ``unexpected_msgid`` (a HIL message going the wrong way), ``peer_connects`` /
     ``peer_losses``. Signing: ``unsigned_rejects``, ``bad_signature_rejects``,

@@ -8,7 +8,8 @@ Receiving, in order: the stream parser frames the bytes (garbage, bad CRC, unkno
 counted and skipped, see ``hil_bridge.framing``); each frame goes to the tlog; with a
 signing key, unsigned (unless allowed), badly signed and replayed frames are dropped and
 counted; frames from another system id than the peer's (the first one heard, or
-``peer_system_id``) are dropped and counted; sequence gaps are counted as lost frames; HIL
+``peer_system_id``) are dropped and counted; sequence gaps are counted as lost frames (a
+frame that arrives late, reordered, is taken off the count again; duplicates are not losses); HIL
 frames are decoded by the fast codec and dropped if a used value is NaN/inf; every other
 message of the common dialect is decoded by pymavlink. Nothing raises on bad input.
 
@@ -38,6 +39,7 @@ _HDR10 = struct.Struct("<BBBBBBBHB")
 _U16 = struct.Struct("<H")
 _INVALID = INVALID
 _crc = crc_x25
+_MISSING_MAX = 4096  # lost sequence numbers remembered, so that a late frame is not a loss
 HELLO_MSG_IDS = frozenset({
     mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS,
     mavlink.MAVLINK_MSG_ID_HIL_SENSOR, mavlink.MAVLINK_MSG_ID_HIL_GPS,
@@ -102,6 +104,7 @@ class MavLink:
         self._fixed_peer = peer_system_id
         self.peer_system_id = peer_system_id
         self._seq: dict[int, int] = {}
+        self._missing: dict[int, int] = {}  # (sysid, compid, seq) of lost frames -> frames_in
         self._tgen = transport.generation
         self.generation = 0
         self._datagram = bool(transport.is_datagram)
@@ -238,11 +241,10 @@ class MavLink:
                         return []
                     key = sysid << 8 | compid
                     last = self._seq.get(key)
-                    if last is not None:
-                        gap = (seq - last - 1) & 0xFF
-                        if gap < 128:
-                            c.seq_lost += gap
-                    self._seq[key] = seq
+                    if last is None or seq == (last + 1) & 0xFF:
+                        self._seq[key] = seq
+                    else:
+                        self._seq_jump(key, seq, last)
                     c.frames_in += 1
                     item = spec[1](data)
                     if item is _INVALID:
@@ -259,10 +261,31 @@ class MavLink:
                 out.append(item)
         return out
 
+    def _seq_jump(self, key: int, seq: int, last: int) -> None:
+        """A sequence number that does not follow ``last``: ahead (< 128 on), the frames in
+        between are counted lost and remembered; behind, a remembered one is late, not lost
+        (reordered: uncounted again), anything else a duplicate. The newest stays ``last``."""
+        c = self.counters
+        gap = (seq - last - 1) & 0xFF
+        if gap < 128:
+            c.seq_lost += gap
+            self._seq[key] = seq
+            missing = self._missing
+            if len(missing) > _MISSING_MAX:
+                missing.clear()  # a link losing this much: late frames count as lost
+            n = c.frames_in
+            for k in range(1, gap + 1):
+                missing[key << 8 | (last + k) & 0xFF] = n
+        else:
+            n = self._missing.pop(key << 8 | seq, None)
+            if n is not None and c.frames_in - n < 128:
+                c.seq_lost -= 1
+
     def _new_peer(self) -> None:
         self._tgen = self.transport.generation
         self._parser.reset()
         self._seq.clear()
+        self._missing.clear()
         self.peer_system_id = self._fixed_peer
         self.generation += 1
 
@@ -301,13 +324,11 @@ class MavLink:
             c.foreign_sysid += 1
             return None
         key = sysid << 8 | frame[6]
-        seq = self._seq
-        last = seq.get(key)
-        if last is not None:
-            gap = (frame[4] - last - 1) & 0xFF
-            if gap < 128:  # larger: a duplicate or reordered frame, not a loss
-                c.seq_lost += gap
-        seq[key] = frame[4]
+        last = self._seq.get(key)
+        if last is None or frame[4] == (last + 1) & 0xFF:
+            self._seq[key] = frame[4]
+        else:
+            self._seq_jump(key, frame[4], last)
         c.frames_in += 1
         if dec is not None:
             item = dec(frame)

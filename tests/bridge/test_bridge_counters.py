@@ -79,3 +79,25 @@ def test_snapshot_is_frozen_and_formats_what_happened():
     text = snap.format("veh")
     assert text.startswith("veh: in 1 frames") and "bytes_skipped 8" in text
     assert actuator(1).armed
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["one-frame-reads", "parser"])
+def test_seq_lost_counts_real_losses_once_and_a_reordered_frame_not_at_all(fast):
+    # GIVEN a sender's frames with sequence numbers 0..9, delivered as 0 1 3 2 4 4 6 7 8 9:
+    # 3 before 2 (reordered), 4 twice (duplicated), 5 never (lost)
+    a, b = memory_pair()
+    tx, rx = MavLink(a, 1, 200), MavLink(b, 1, 1)
+    frames = [tx.encoder.encode(sensor(1000 * (i + 1))) for i in range(10)]
+    order = [0, 1, 3, 2, 4, 4, 6, 7, 8, 9]
+    # WHEN received one frame a read (the fast path) or two frames a read (the parser)
+    if fast:
+        for i in order:
+            tx.send_frame(frames[i])
+            rx.recv(0.0)
+    else:
+        for i in range(0, len(order), 2):
+            tx.send_frames([frames[order[i]], frames[order[i + 1]]])
+            rx.recv(0.0)
+    # THEN one frame is lost (5), not three (the late 2, and 4 again after it)
+    snap = rx.counters.snapshot()
+    assert snap.frames_in == 10 and snap.seq_lost == 1
