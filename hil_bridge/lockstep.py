@@ -27,7 +27,8 @@ Simulator side (``SimulatorEnd``, the plant, clock master):
   missing (``px4`` still holds its last command first).
 
 Vehicle side (``ControllerEnd``): ``poll`` returns each distinct sensor ``time_usec`` once,
-in order; a repeated one is counted (``duplicate_sensor``) and, when it repeats the frame
+in order (``poll_newest``: the newest of those queued, the older ones skipped, for a plant
+in real time); a repeated one is counted (``duplicate_sensor``) and, when it repeats the frame
 last answered, answered again with the very reply sent (``repeated_answers``: the plant
 re-sent it because that reply was lost); an older one is counted (``stale_sensor``); neither
 is returned. ``answer`` sends exactly one actuator frame per
@@ -60,6 +61,7 @@ from hil_bridge.resend import ResendTimer
 POLICIES = ("strict", "px4")
 _OTHER_MAX = 10000
 _MAX_DRAIN = 10000  # reads without waiting in one poll with timeout 0
+PROBE_EVERY = 64  # poll_newest: look for a queue of sensor frames at least this often
 _perf_ns = time.perf_counter_ns
 
 
@@ -393,6 +395,8 @@ class ControllerEnd:
         self._answered_t: int | None = None  # the last frame answered, and the reply sent
         self._answer: ActuatorFrame | Any = None
         self._answer_bytes: bytes | None = None
+        self._behind = False  # poll_newest: the last look found older frames queued
+        self._probe = 0  # poll_newest: polls left until the next look
 
     def _hello_due(self) -> None:
         now = _perf_ns()
@@ -442,6 +446,25 @@ class ControllerEnd:
         s = self._next(timeout_s)
         if latest_only and s is not None:
             s = self._newest(s)
+        return s
+
+    def poll_newest(self, timeout_s: float) -> SensorFrame | None:
+        """``poll`` for a vehicle that may fall behind a plant that does not wait for it (real
+        time): when sensor frames are queued behind the one due, the newest is returned and
+        the older ones are never answered (``skipped_sensor``), so a late vehicle answers
+        the present, not a backlog. Looking for a queue costs a read: it is done on every
+        poll while the last look found one (or frames are already pending), else on every
+        ``PROBE_EVERY``-th poll. A lockstep plant sends the next tick only after our answer,
+        so there nothing is ever skipped and the flight is the same bit for bit."""
+        s = self._next(timeout_s)
+        if s is None:
+            return None
+        self._probe -= 1
+        if self._behind or self._pending or self._probe <= 0:
+            self._probe = PROBE_EVERY
+            skipped = self._c.skipped_sensor
+            s = self._newest(s)
+            self._behind = self._c.skipped_sensor != skipped
         return s
 
     def _newest(self, s: SensorFrame) -> SensorFrame:

@@ -5,8 +5,10 @@
 
 One loop, one thread (like PX4's mc_att_control module around its AttitudeControl):
 
-* the HIL link (``hil_bridge``): ``ControllerEnd.poll`` gives each distinct HIL_SENSOR once;
-  the core answers it with exactly one HIL_ACTUATOR_CONTROLS. TCP: the client dials again
+* the HIL link (``hil_bridge``): ``ControllerEnd.poll_newest`` gives each distinct
+  HIL_SENSOR once, the newest of those queued when the vehicle fell behind a plant in real
+  time (the older ones skipped and counted, never answered late); the core answers it with
+  exactly one HIL_ACTUATOR_CONTROLS. TCP: the client dials again
   every 50 ms until the plant listens (the bridge's transport); UDP: a HEARTBEAT every
   0.5 s until sensor data flows, so the plant's server learns our address. A serial device
   (``/dev/ttyACM0,921600``) works the same way.
@@ -181,7 +183,7 @@ class Vehicle:
         wait = POLL_S if ground is not None else IDLE_POLL_S
         logged = self.link.tlog is not None or self._api_tlog
         while not self._stop:
-            sensor = end.poll(wait)
+            sensor = end.poll_newest(wait)
             now = time.monotonic()
             if end.other_messages:
                 self._other_messages()

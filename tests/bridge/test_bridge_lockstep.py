@@ -147,6 +147,41 @@ def test_controller_latest_only_returns_the_newest_and_counts_the_skipped():
     assert ctl.poll(0.0) is None
 
 
+def test_poll_newest_skips_a_backlog_and_looks_for_one_only_every_64th_poll_in_lockstep():
+    # GIVEN a vehicle end whose link reads are counted
+    sim, ctl = _ends()
+    reads = [0]
+    recv = ctl.link.recv
+
+    def counted(timeout_s):
+        reads[0] += 1
+        return recv(timeout_s)
+
+    ctl.link.recv = counted
+    # WHEN a real-time plant has queued 5 ticks (each its own write, as over UDP)
+    for t in range(1, 6):
+        sim.link.send(sensor(1000 * t))
+    s = ctl.poll_newest(0.0)
+    # THEN the newest is answered, the 4 older ones skipped and never returned
+    assert s.t_us == 5000
+    ctl.answer(actuator(5000))
+    assert ctl.link.counters.snapshot().skipped_sensor == 4 and ctl.poll_newest(0.0) is None
+    # WHEN then flown in lockstep (the next tick only after the answer) for 640 ticks
+    reads[0] = 0
+    for k in range(640):
+        t = 6000 + 1000 * k
+        sim.send_tick(sensor(t))
+        assert ctl.poll_newest(0.0).t_us == t
+        ctl.answer(actuator(t))
+        assert sim.wait_reply().t_us == t
+    # THEN every tick was answered, nothing skipped, and the reads that look for a queue
+    # were one in 64 polls (one read a tick, plus 10 looks: the first right after the
+    # backlog, then every 64th poll)
+    snap = ctl.link.counters.snapshot()
+    assert snap.skipped_sensor == 4 and snap.sensors_answered == 641
+    assert reads[0] == 640 + 10
+
+
 def test_send_tick_skips_absent_extras():
     # GIVEN a tick without a GPS fix this time (the plant's frames() gives None)
     sim, ctl = _ends()

@@ -1,8 +1,11 @@
-"""A vehicle whose signing key is not the plant's says so (stderr and STATUSTEXT), rate-limited."""
+"""The vehicle process on its HIL link: it answers the newest of the sensor frames queued
+behind it (a plant in real time), and one whose signing key is not the plant's says so
+(stderr and STATUSTEXT), rate-limited."""
 
 from __future__ import annotations
 
 import io
+import socket
 import threading
 import time
 
@@ -11,6 +14,7 @@ from bridge_helpers import sensor
 from controller.setup import VehicleSetup
 from controller.vehicle import Vehicle
 from hil_bridge import MavLink, open_transport
+from hil_bridge.codec import Encoder
 
 PLANT_KEY = bytes.fromhex("a1" * 32)
 VEHICLE_KEY = bytes.fromhex("b2" * 32)
@@ -49,3 +53,32 @@ def test_a_vehicle_with_another_key_than_the_plant_says_so_once():
     assert len(said) == 1, out.getvalue()
     assert "signed with another key" in said[0] and "replayed" not in said[0]
     assert vehicle.core.t_start_us is None
+
+
+def test_a_vehicle_behind_a_real_time_plant_answers_the_newest_frame_queued():
+    # GIVEN a plant's socket and an armed vehicle dialling it, and 10 sensor frames (ticks
+    # 1..10 ms, one datagram each) already queued on the vehicle's socket when it first looks
+    plant = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    plant.bind(("127.0.0.1", 0))
+    plant.settimeout(10.0)
+    vehicle = Vehicle(VehicleSetup(), f"udpout:127.0.0.1:{plant.getsockname()[1]}", arm=True,
+                      out=io.StringIO())
+    try:
+        enc = Encoder(1, 200)
+        for t in range(1, 11):
+            plant.sendto(enc.encode(sensor(1000 * t)), vehicle.link.transport.local_address)
+        # WHEN it flies one tick
+        vehicle.run(max_ticks=1, max_wall_s=10.0)
+        # THEN that tick answered the newest frame (10 ms), the 9 older ones were skipped
+        # and counted, never answered
+        answers = []
+        while not answers:
+            frame, _ = plant.recvfrom(65535)
+            if frame[7] == 93:  # HIL_ACTUATOR_CONTROLS (the rest: its HEARTBEAT)
+                answers.append(int.from_bytes(frame[10:18], "little"))
+        snap = vehicle.link.counters.snapshot()
+    finally:
+        vehicle.close()
+        plant.close()
+    assert answers == [10_000]
+    assert (snap.skipped_sensor, snap.sensors_answered) == (9, 1)
