@@ -184,6 +184,49 @@ def test_tcp_peer_that_leaves_mid_flight_ends_the_run_at_once(policy):
     assert isinstance(out.get("error"), PlantRunError), out
     assert "the HIL peer left" in str(out["error"])
     assert took_s < 3.0
+    # AND it names the real last tick: the 200 answered (px4: and the one held), the sensor
+    # time of the tick left unanswered (it said "tick -1 (time_usec None)" once)
+    snap = plant_link.counters.snapshot()
+    n = snap.replies + snap.missing_replies
+    assert snap.replies == 200 and n == {"strict": 200, "px4": 201}[policy]
+    assert f"after tick {n} (sim t {(n + 1) / 1000:.3f} s, time_usec {(n + 1) * 1000})" in str(
+        out["error"])
+
+
+def test_a_new_udp_peer_taking_over_a_lockstep_flight_ends_it_with_a_clear_error():
+    # GIVEN a lockstep flight over UDP (peer timeout 0.2 s, reply timeout 10 s) whose
+    # vehicle answers 100 ticks and falls silent
+    from plant.simulator_link import PlantRunError
+
+    server = open_transport("udpin:127.0.0.1:0", peer_timeout_s=0.2)
+    port = server.local_address[1]
+    plant_link = MavLink(server, 1, 200)
+    first = MavLink(open_transport(f"udpout:127.0.0.1:{port}"), 1, 1)
+    second = MavLink(open_transport(f"udpout:127.0.0.1:{port}"), 1, 1)
+    sim = Simulator(PlantSetup(duration_s=5.0))
+    loop = PlantLoop(sim, plant_link, reply_timeout_s=10.0, boot_timeout_s=10.0)
+    th, out = _serve_in_thread(loop)
+    try:
+        assert len(_answer(ControllerEnd(first), 100)) == 100
+        first.close()
+        # WHEN another vehicle (a restarted one) speaks after the silence and answers
+        time.sleep(0.3)
+        _answer(ControllerEnd(second), 1, timeout_s=5.0)
+        th.join(10.0)
+    finally:
+        first.close()
+        second.close()
+        th.join(10.0)
+        sim.close()
+        plant_link.close()
+    # THEN the flight ends (it cannot go on with a vehicle that did not fly it), naming
+    # the takeover and the last tick flown; the new peer was taken once, from silence
+    error = out.get("error")
+    assert isinstance(error, PlantRunError), out
+    assert "a new HIL peer" in str(error) and "took over after tick 100" in str(error)
+    assert "cannot go on with another vehicle" in str(error)
+    snap = plant_link.counters.snapshot()
+    assert (snap.peer_connects, snap.peer_losses) == (2, 1)
 
 
 def test_serial_device_flies_a_lockstep_mission():
