@@ -2,13 +2,15 @@
 third process: what the reliability tests share.
 
 ``fly(tmp, name, mission_text, during=...)`` starts ``quadhil plant`` (udpin, real time) and
-``quadhil vehicle`` (udpout, armed), calls ``during(plant_port, vehicle)`` once the plant has
-its peer, waits for the end, and returns the flight (``Flight``: telemetry, the plant's
-summary, both outputs). Every process is stopped in a ``finally``.
+``quadhil vehicle`` (udpout, armed), real-time ones at ``FLIGHT_NICE`` where permitted,
+calls ``during(plant_port, vehicle)`` once the plant has its peer, waits for the end, and
+returns the flight (``Flight``: telemetry, the plant's summary, both outputs). Every process
+is stopped in a ``finally``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -39,10 +41,21 @@ def free_port(kind: int = socket.SOCK_DGRAM) -> int:
         return s.getsockname()[1]
 
 
-class Proc:
-    """A child process whose stderr lines are collected by a thread."""
+FLIGHT_NICE = -10  # plant and vehicle ahead of the host's other work (where permitted)
 
-    def __init__(self, *args: str, stdout: Any = subprocess.DEVNULL):
+
+def _flight_priority() -> None:
+    """In the child before exec: a real-time flight's processes run ahead of the host's
+    other work, as on a HIL rig (needs CAP_SYS_NICE, e.g. root as in CI; else unchanged)."""
+    with contextlib.suppress(OSError):
+        os.nice(FLIGHT_NICE)
+
+
+class Proc:
+    """A child process whose stderr lines are collected by a thread; ``priority``: run it
+    at ``FLIGHT_NICE`` where permitted."""
+
+    def __init__(self, *args: str, stdout: Any = subprocess.DEVNULL, priority: bool = False):
         self.popen = subprocess.Popen(
             [sys.executable, "-m", "missions.cli", *args],
             cwd=ROOT,
@@ -50,6 +63,7 @@ class Proc:
             stdout=stdout,
             stderr=subprocess.PIPE,
             text=True,
+            preexec_fn=_flight_priority if priority else None,
         )
         self.lines: list[str] = []
         self._reader = threading.Thread(
@@ -126,6 +140,7 @@ def fly(
         str(out / "plant.csv"),
         "--summary-json",
         str(out / "summary.json"),
+        priority=mode == "realtime",
     )
     vehicle = None
     try:
@@ -143,6 +158,7 @@ def fly(
             "--log",
             str(out / "vehicle.csv"),
             *vehicle_args,
+            priority=mode == "realtime",
         )
         plant.wait_line("plant: HIL peer (", 60.0)
         if during is not None:
@@ -164,28 +180,40 @@ def fly(
 
 
 FLOOD_SCRIPT = r"""
-import os, socket, sys, time
-os.nice(19)  # the flood takes what the flight leaves: the flight is not starved of CPU
-host, port, rate, seconds = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
-payloads = [bytes.fromhex(h) for h in sys.argv[5:]] or [b"x" * 40]
+import ctypes, ctypes.util, os, socket, sys, time
+host, port, rate, seconds, nice = (sys.argv[1], int(sys.argv[2]), float(sys.argv[3]),
+                                   float(sys.argv[4]), int(sys.argv[5]))
+os.nice(nice)
+payloads = [bytes.fromhex(h) for h in sys.argv[6:]] or [b"x" * 40]
 s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
 s.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
-addr, n, burst = (host, port), 0, max(1, int(rate / 1000))
-start = time.perf_counter()
+s.connect((host, port))
+# sendmmsg(2): up to BATCH datagrams in one system call (Python has no binding: ctypes), so
+# the flood's cost is the kernel's, not the interpreter's
+class Iovec(ctypes.Structure):
+    _fields_ = [("base", ctypes.c_void_p), ("len", ctypes.c_size_t)]
+class Msghdr(ctypes.Structure):
+    _fields_ = [("name", ctypes.c_void_p), ("namelen", ctypes.c_uint32),
+                ("iov", ctypes.POINTER(Iovec)), ("iovlen", ctypes.c_size_t),
+                ("control", ctypes.c_void_p), ("controllen", ctypes.c_size_t),
+                ("flags", ctypes.c_int)]
+class Mmsghdr(ctypes.Structure):
+    _fields_ = [("hdr", Msghdr), ("len", ctypes.c_uint)]
+BATCH, k = 256, len(payloads)
+bufs = [ctypes.create_string_buffer(p, len(p)) for p in payloads]
+iovs, msgs = (Iovec * BATCH)(), (Mmsghdr * BATCH)()
+for i in range(BATCH):
+    iovs[i].base, iovs[i].len = ctypes.cast(bufs[i % k], ctypes.c_void_p), len(payloads[i % k])
+    msgs[i].hdr.iov, msgs[i].hdr.iovlen = ctypes.pointer(iovs[i]), 1
+sendmmsg = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True).sendmmsg
+fd, n, start = s.fileno(), 0, time.perf_counter()
 end = start + seconds
-k = len(payloads)
-while True:
-    now = time.perf_counter()
-    if now >= end:
-        break
-    due = int((now - start) * rate) - n
-    for i in range(min(due, burst * 4)):
-        try:
-            s.sendto(payloads[(n + i) % k], addr)
-        except OSError:
-            pass
-    n += max(0, min(due, burst * 4))
-    if due <= 0:
+while (now := time.perf_counter()) < end:
+    due = min(int((now - start) * rate) - n, BATCH)
+    if due > 0:
+        sent = sendmmsg(fd, msgs, due, 0x40)  # MSG_DONTWAIT
+        n += sent if sent > 0 else 0
+    else:
         time.sleep(0.0005)
 print(n, time.perf_counter() - start, flush=True)
 """
@@ -277,9 +305,9 @@ class LossyRelay:
 
 
 class Flood:
-    """A separate process, at the lowest CPU priority, sending ``payloads`` to
-    ``(host, port)`` at up to ``rate_hz`` for ``seconds``; ``result()`` is (datagrams handed
-    to the kernel, seconds it took)."""
+    """A separate process (``nice`` added to its niceness) sending ``payloads`` to
+    ``(host, port)`` at up to ``rate_hz`` for ``seconds``, in ``sendmmsg`` batches;
+    ``result()`` is (datagrams handed to the kernel, seconds it took)."""
 
     def __init__(
         self,
@@ -288,6 +316,7 @@ class Flood:
         seconds: float,
         payloads: list[bytes],
         host: str = "127.0.0.1",
+        nice: int = 0,
     ):
         self.popen = subprocess.Popen(
             [
@@ -298,6 +327,7 @@ class Flood:
                 str(port),
                 str(rate_hz),
                 str(seconds),
+                str(nice),
                 *(p.hex() for p in payloads),
             ],
             stdout=subprocess.PIPE,

@@ -26,7 +26,8 @@ count = 2
 gap_s = 0.5
 """
 
-FLOOD_HZ = 10_000  # kept beside a flight on a loaded 2-core host; more costs its CPU (report)
+FLOOD_HZ = 100_000  # the target; a loaded 2-core host sends what it can (printed, see below)
+MIN_FLOOD_HZ = 10_000  # below this the host is too busy for the flood to say anything
 
 
 def _hil_flood_payloads() -> list[bytes]:
@@ -41,17 +42,22 @@ def _hil_flood_payloads() -> list[bytes]:
 
 
 def test_a_flood_of_strangers_on_the_plant_port_changes_nothing_in_a_real_time_flight(tmp_path):
-    # GIVEN the same real-time flight twice: without, then with a flood of up to 10,000
-    # foreign datagrams a second on the plant's HIL port for the whole flight
-    quiet = fly(tmp_path, "quiet", MISSION)
+    # GIVEN the same real-time flight twice at the same time (so both see the same host):
+    # one quiet, one with a flood of up to 100,000 foreign datagrams a second on its plant's
+    # HIL port for the whole flight (from another process at the flight's priority, in
+    # sendmmsg batches: what this host can send)
+    from concurrent.futures import ThreadPoolExecutor
+
     sent: list[tuple[int, float]] = []
 
     def flood(port, _vehicle):
-        f = Flood(port, FLOOD_HZ, 4.0, _hil_flood_payloads())
-        flood.proc = f
+        flood.proc = Flood(port, FLOOD_HZ, 4.0, _hil_flood_payloads())
 
     try:
-        loud = fly(tmp_path, "loud", MISSION, during=flood)
+        with ThreadPoolExecutor(2) as pool:
+            flights = [pool.submit(fly, tmp_path, "quiet", MISSION),
+                       pool.submit(fly, tmp_path, "loud", MISSION, during=flood)]
+            quiet, loud = (f.result() for f in flights)
         sent.append(flood.proc.result())
     finally:
         if hasattr(flood, "proc"):
@@ -65,11 +71,17 @@ def test_a_flood_of_strangers_on_the_plant_port_changes_nothing_in_a_real_time_f
     )
     # THEN both fly the whole mission, ok, and the tracking error (RMS against q_c) differs
     # by less than 0.5° (the max of one tick is the host's scheduling, flood or not)
+    # (a vehicle that falls behind skips ticks to answer the newest: no row for those)
     for f in (quiet, loud):
         assert f.summary["verdict"]["status"] == "ok", f.plant
-        assert f.tel.n >= 740
+        assert f.summary["ticks"] == 750 and f.tel.n >= 0.9 * 750
     assert abs(loud.rms_error_vs_cmd_deg() - quiet.rms_error_vs_cmd_deg()) < 0.5
-    # AND the strangers were counted, not served: the plant kept its one peer
+    # AND the kernel kept them away: the strangers were counted at the door (its socket and
+    # the kernel's drops there), not served (the plant kept its one peer), and not one reached
+    # the flight's socket: its link saw no garbage, no bad CRC, no foreign system
     counters = loud.summary["counters"]
     assert counters["peer_connects"] == 1 and counters["foreign_peer"] > 0.5 * n
-    assert rate > 0.5 * FLOOD_HZ, "the flood did not reach a useful rate on this machine"
+    for name in ("crc_errors", "bytes_skipped", "truncated_frames", "foreign_sysid",
+                 "unexpected_msgid"):
+        assert counters[name] == 0, (name, counters[name])
+    assert rate > MIN_FLOOD_HZ, f"the flood reached only {rate:.0f}/s on this machine"
