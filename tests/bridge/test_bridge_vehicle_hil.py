@@ -11,8 +11,8 @@ import time
 
 from bridge_helpers import sensor
 
-from controller.setup import VehicleSetup
-from controller.vehicle import Vehicle
+from controller.core.setup import VehicleSetup
+from controller.vehicle.process import Vehicle
 from hil_bridge import MavLink, open_transport
 from hil_bridge.codec import Encoder
 
