@@ -107,7 +107,6 @@ class SimulatorEnd:
             raise ValueError(f"hold_timeout_s must be > 0, got {hold_timeout_s}")
         if not resend_s > 0:
             raise ValueError(f"resend_s must be > 0, got {resend_s}")
-        self.resend_s = resend_s
         self.resend = ResendTimer(resend_s, max(resend_s, min(resend_max_s, reply_timeout_s)))
         self._last_sent: tuple[SensorFrame, Sequence[Any]] | None = None
         self.link = link
@@ -123,6 +122,7 @@ class SimulatorEnd:
         self.boot_frames_sent = 0
         self._answered = True
         self._sent_ns = 0
+        self.rtt_ns = 0  # the round trip of the last reply that answered a tick [ns]
         self._backlog: deque[Any] = deque()
         self._c = link.counters
 
@@ -179,8 +179,8 @@ class SimulatorEnd:
             kind = type(item)
             if kind is ActuatorFrame:
                 if boot or (not self._answered and self._answers(item)):
-                    now = _perf_ns()
-                    c.latency.record_ns(now - self._sent_ns)
+                    rtt = self.rtt_ns = _perf_ns() - self._sent_ns
+                    c.latency.record_ns(rtt)
                     c.replies += 1
                     self._answered = True
                     self.last_command = item
@@ -210,7 +210,8 @@ class SimulatorEnd:
                 t = self.t_us
                 if a.t_us == t or (self._lenient and t is not None and a.t_us >= t):
                     c = self._c
-                    c.latency.record_ns(_perf_ns() - self._sent_ns)
+                    rtt = self.rtt_ns = _perf_ns() - self._sent_ns
+                    c.latency.record_ns(rtt)
                     c.replies += 1
                     self._answered = True
                     self.last_command = a
@@ -249,7 +250,7 @@ class SimulatorEnd:
             first = self.resend.rto_s
             r = self.poll_reply(first if first < waited else waited)
             if r is not None:
-                self.resend.answered((_perf_ns() - self._sent_ns) * 1e-9)
+                self.resend.answered(self.rtt_ns * 1e-9)
                 return r
             r = self._resend_until(waited, first)
             if r is not None:
