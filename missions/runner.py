@@ -390,13 +390,17 @@ def _external_vehicle_hil(mission: Mission, options: RunOptions) -> str:
     return {"tcp": "tcpin:127.0.0.1:4560", "udp": "udpin:127.0.0.1:14560"}[mission.link]
 
 
-def _vehicle_side_from_stream(mission: Mission, recorder: Any, out: Path) -> None:
+def _vehicle_side_from_stream(mission: Mission, recorder: Any, out: Path,
+                              t_start_us: int | None) -> None:
+    """The vehicle log rebuilt from its streams; ``t_start_us``: its flight start, the
+    ``time_usec`` its first armed reply answered (from the plant's summary)."""
     from missions.vehicle_stream import vehicle_log_from_stream
 
     recorder.save(out / "vehicle_stream.json")
     try:
         vehicle_log_from_stream(
-            out / "plant.csv", out / "vehicle_stream.json", mission, out / "vehicle.csv"
+            out / "plant.csv", out / "vehicle_stream.json", mission, out / "vehicle.csv",
+            t_start_us=t_start_us,
         )
     except ValueError as exc:
         raise RunError(f"{mission.name}: {exc}") from None
@@ -585,7 +589,8 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                     f"the vehicle exited early (status {vehicle.popen.returncode})", extra
                 )
             if recorder is not None:
-                _vehicle_side_from_stream(mission, recorder, out)
+                _vehicle_side_from_stream(mission, recorder, out,
+                                          (summary or {}).get("armed_reply_t_us"))
             return extra
         except DriverError as exc:
             tail = f"\n{_tail(vehicle)}" if vehicle else ""

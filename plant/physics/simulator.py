@@ -12,7 +12,9 @@ the vehicle's row of the same ``t_us`` (which holds the command it computed from
 state).
 
 **Flight start** is the tick of the first armed actuator frame; **mission time** is
-``t_us − t_start_us``; plant events run at the start of the first tick whose mission time
+``t_us − t_start_us``; ``armed_reply_t_us`` is the ``time_usec`` that frame answered (the
+vehicle's own flight start: in real time a reply is applied a tick or more after the frame it
+answers); plant events run at the start of the first tick whose mission time
 is >= their ``t_us``, before the physics of that tick. Before flight start the vehicle is
 held at its start pose with the rotors at trim (``start = "hover"``) or rests on the ground
 (``start = "ground"``, rotors following the commands: disarmed means spin down).
@@ -128,6 +130,7 @@ class Simulator:
         self.tick = 0
         self.t_us = self.dt_us
         self.t_start_us: int | None = None
+        self.armed_reply_t_us: int | None = None
         self._events = list(setup.events)
         self._next_event = 0
         self._disturbances: list[Disturbance] = []
@@ -229,6 +232,7 @@ class Simulator:
         armed = actuator is not None and actuator.mode & MODE_FLAG_SAFETY_ARMED != 0
         if self.t_start_us is None and armed:
             self.t_start_us = t
+            self.armed_reply_t_us = actuator.t_us
             self._held = False
         if self.t_start_us is not None:
             self._run_events(t - self.t_start_us)

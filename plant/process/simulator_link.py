@@ -90,6 +90,8 @@ class PlantRunResult:
     ground_hit : (mission time [s], height [m]) when the vehicle came down to the ground
         after having flown (None: it did not).
     mission_time_s : mission time of the last tick (None: not armed yet).
+    armed_reply_t_us : the ``time_usec`` the first armed reply answered (the vehicle's flight
+        start; None: not armed yet).
     """
 
     ended: str
@@ -105,6 +107,7 @@ class PlantRunResult:
     first_link_loss_s: float | None = None
     ground_hit: tuple[float, float] | None = None
     mission_time_s: float | None = None
+    armed_reply_t_us: int | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -314,6 +317,7 @@ class PlantLoop:
             first_link_loss_s=self.first_link_loss_s,
             ground_hit=self.ground_hit,
             mission_time_s=None if sim.mission_time_us is None else sim.mission_time_us * 1e-6,
+            armed_reply_t_us=sim.armed_reply_t_us,
         )
 
     def close_log(self) -> None:
@@ -546,6 +550,7 @@ def write_summary_json(result: PlantRunResult, path: str | os.PathLike, verdict:
         else None,
         "first_link_loss_s": result.first_link_loss_s,
         "ground_hit": list(result.ground_hit) if result.ground_hit else None,
+        "armed_reply_t_us": result.armed_reply_t_us,
         "verdict": verdict.as_dict(),
         "peak_rss_mb": peak_rss_mb(),
     }
