@@ -126,6 +126,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "own tick logs as plant.parquet and vehicle.parquet; all: those also as plant.csv and "
         "vehicle.csv",
     )
+    p.add_argument(
+        "--signing-key",
+        metavar="KEY",
+        default=None,
+        help="MAVLink 2 signing of the HIL link: 64 hex digits or a key file (a file keeps "
+        "the key out of process listings); the plant and the vehicle get it, and refuse "
+        "unsigned or otherwise signed frames",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -152,6 +160,7 @@ def main(args: argparse.Namespace) -> int:
         px4_build=args.px4_build,
         logs=args.logs,
         plots=not args.no_plots,
+        signing_key=args.signing_key,
     )
     previous = signal.signal(signal.SIGTERM, _interrupt)  # stop as Ctrl-C does: logs kept
     try:

@@ -92,6 +92,8 @@ class RunOptions:
     px4_build : for "px4", the PX4 SITL build folder (bin/px4, etc/).
     reply_timeout_s : the plant's strict lockstep wait for a reply (None: the plant's 2 s); an
         emulated board on a busy host needs longer.
+    signing_key : MAVLink 2 signing of the HIL link (64 hex digits or a key file), given to
+        the plant and the vehicle this runner starts (None: unsigned).
     """
 
     out_dir: Path
@@ -113,6 +115,7 @@ class RunOptions:
     autopilot: str = "none"
     ardupilot_build: str | None = None
     px4_build: str | None = None
+    signing_key: str | None = None
 
 
 @dataclass(frozen=True)
@@ -155,6 +158,17 @@ def run_mission(mission: Mission, options: RunOptions) -> RunResult:
         )
     if options.logs not in LOG_CHOICES:
         raise RunError(f"logs {options.logs!r}; allowed: {', '.join(LOG_CHOICES)}")
+    if options.signing_key and (firmware or options.autopilot != "none"
+                                or options.vehicle_program == "firmware-qemu"):
+        raise RunError("--signing-key: only our own vehicle (--vehicle-program python) signs "
+                       "the HIL link")
+    if options.signing_key:
+        from hil_bridge.signing import load_key
+
+        try:
+            load_key(options.signing_key)
+        except ValueError as exc:
+            raise RunError(f"--signing-key: {exc}") from None
     # the plot workers import matplotlib while the flight flies (missions.plot_process)
     plotter = _plot_workers(options)
     try:
@@ -266,6 +280,7 @@ def _fly_in_memory(mission: Mission, out: Path, options: RunOptions) -> dict[str
             answer,
             log_path=out / "plant.parquet",
             tlog_path=out / "flight.tlog",
+            signing=options.signing_key,
         )
     except Exception as exc:
         raise FlightAborted(f"in-memory flight failed: {exc}") from exc
@@ -278,7 +293,8 @@ def _fly_in_memory(mission: Mission, out: Path, options: RunOptions) -> dict[str
         "flight_wall_s": res.wall_time_s,
         "real_time_factor": res.real_time_factor,
         "run_memory_wall_s": time.perf_counter() - t0,
-        "link_counters": {"plant": res.counters.as_dict()},
+        "link_counters": {"plant": res.counters.as_dict(),
+                          "vehicle": res.vehicle_counters.as_dict()},
     }
 
 
@@ -497,6 +513,8 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                 ]
                 if options.gcs_url:
                     argv += ["--api", options.gcs_url]
+                if options.signing_key:
+                    argv += ["--signing-key", options.signing_key]
                 if plant_url is None:  # someone else's plant: the vehicle logs what it sees
                     argv += [
                         "--truth-log",
@@ -556,6 +574,7 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                 ),
                 "--summary-json",
                 str(out / "plant_summary.json"),
+                *(["--signing-key", options.signing_key] if options.signing_key else []),
             ]
             t0 = time.perf_counter()
             plant = _start(

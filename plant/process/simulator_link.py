@@ -32,7 +32,7 @@ import os
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, TextIO
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -92,6 +92,7 @@ class PlantRunResult:
     mission_time_s : mission time of the last tick (None: not armed yet).
     armed_reply_t_us : the ``time_usec`` the first armed reply answered (the vehicle's flight
         start; None: not armed yet).
+    vehicle_counters : ``run_memory``: the vehicle end's link counters at the end (else None).
     """
 
     ended: str
@@ -108,6 +109,7 @@ class PlantRunResult:
     ground_hit: tuple[float, float] | None = None
     mission_time_s: float | None = None
     armed_reply_t_us: int | None = None
+    vehicle_counters: Any = None
 
     @property
     def real_time_factor(self) -> float:
@@ -493,7 +495,8 @@ def run_memory(
                     tick=loop.end.tick, t_us=loop.end.t_us,
                     counters=plant_link.counters.snapshot(),
                 )
-        return loop.result("duration" if loop.done else "ticks")
+        return replace(loop.result("duration" if loop.done else "ticks"),
+                       vehicle_counters=vehicle_link.counters.snapshot())
     finally:
         loop.close_log()
         sim.close()
