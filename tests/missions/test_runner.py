@@ -261,3 +261,38 @@ def test_quadhil_plot_of_a_folder_without_telemetry_says_so(tmp_path, capsys):
     (tmp_path / "mission.toml").write_text(SHORT)
     assert cli(["plot", str(tmp_path)]) == 2
     assert "telemetry.parquet" in capsys.readouterr().err
+
+
+def test_a_run_stopped_with_sigterm_writes_its_outputs_with_status_aborted(tmp_path):
+    # GIVEN a 60 s mission flown by `quadhil run` over UDP
+    mission = tmp_path / "long.toml"
+    mission.write_text(SHORT.replace("duration_s = 3.0", "duration_s = 60.0"))
+    out = tmp_path / "stopped"
+    runner = subprocess.Popen(
+        [sys.executable, "-m", "missions.cli", "run", str(mission), "--out", str(out),
+         "--quiet", "--gcs", "", "--no-plots"],
+        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        tlog = out / "flight.tlog"
+        while not (tlog.exists() and tlog.stat().st_size > 50_000):
+            assert runner.poll() is None, "the runner ended before it could be stopped"
+            assert time.monotonic() < deadline, "no tlog growing within 60 s"
+            time.sleep(0.05)
+        # WHEN the runner gets SIGTERM part-way (as a batch system stops a job)
+        runner.send_signal(signal.SIGTERM)
+        _, err = runner.communicate(timeout=60)
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+            runner.wait(10)
+    # THEN it exits 1 having written telemetry.csv and metrics.json from the tick logs the
+    # plant and the vehicle left, with status aborted, and says so last
+    assert runner.returncode == 1, err
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "aborted" and "interrupted" in metrics["verdict"]["reason"]
+    assert 100 < metrics["ticks"] < 60_000
+    rows = (out / "telemetry.csv").read_text().splitlines()
+    assert rows[0].startswith("t_s,") and len(rows) == metrics["ticks"] + 1
+    assert "aborted" in err.strip().splitlines()[-1]
