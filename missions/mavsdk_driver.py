@@ -11,7 +11,7 @@ import math
 import os
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from controller.law.events import MAV_FRAME_MISSION, MissionItemFields
@@ -41,6 +41,9 @@ def _name(result: Any) -> str:
     return getattr(result, "name", None) or str(result)
 
 
+_GONE_CHECK_S = 0.2  # how often the wait for a first HEARTBEAT asks whether the vehicle died
+
+
 class DriverError(RuntimeError):
     """A step of driving the vehicle failed; the message names the step and the result."""
 
@@ -50,6 +53,8 @@ class VehicleDriver:
 
     url : connection URL in pymavlink's or MAVSDK's spelling, ``udpin:127.0.0.1:14540`` or
         ``udpin://127.0.0.1:14540`` (``hil_bridge.transport.mavsdk_url``).
+    gone : None, or ``f() -> reason | None``: while waiting for the vehicle's first
+        HEARTBEAT, a reason (the vehicle's process exited ...) ends the wait at once.
     """
 
     def __init__(
@@ -58,6 +63,7 @@ class VehicleDriver:
         *,
         connect_timeout_s: float = 20.0,
         log_path: str | os.PathLike | None = None,
+        gone: Callable[[], str | None] | None = None,
     ) -> None:
         from mavsdk import ComponentType, Configuration, ConnectionResult, Mavsdk
 
@@ -77,11 +83,7 @@ class VehicleDriver:
             result = self._mavsdk.add_any_connection(url)
             if result != ConnectionResult.SUCCESS:
                 raise DriverError(f"MAVSDK: cannot open {url}: {_name(result)}")
-            system = self._mavsdk.first_autopilot(connect_timeout_s)
-            if system is None:
-                raise DriverError(
-                    f"MAVSDK: no vehicle heartbeat on {url} within {connect_timeout_s:g} s"
-                )
+            system = self._first_autopilot(url, connect_timeout_s, gone)
         except BaseException:
             self.close()
             raise
@@ -95,6 +97,21 @@ class VehicleDriver:
         self.mission = MissionRaw(system)
         self.param = Param(system)
         self.telemetry = Telemetry(system)
+
+    def _first_autopilot(self, url: str, timeout_s: float, gone: Any) -> Any:
+        """The vehicle, once its first HEARTBEAT comes; looking every ``_GONE_CHECK_S``
+        whether ``gone()`` says it died (a process that exited never will)."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise DriverError(f"MAVSDK: no vehicle heartbeat on {url} within {timeout_s:g} s")
+            system = self._mavsdk.first_autopilot(min(left, _GONE_CHECK_S) if gone else left)
+            if system is not None:
+                return system
+            why = gone() if gone is not None else None
+            if why:
+                raise DriverError(f"MAVSDK: no vehicle heartbeat on {url}: {why}")
 
     def set_params(self, values: Mapping[str, float], kinds: Mapping[str, str]) -> None:
         """Set each parameter and read it back; ``kinds`` maps name -> "int" | "float"."""

@@ -371,6 +371,14 @@ def _stop(proc: _Proc | None, timeout_s: float = 5.0) -> int | None:
     return rc
 
 
+def _exited(proc: _Proc | None) -> Callable[[], str | None] | None:
+    """For ``VehicleDriver(gone=)``: why ``proc`` is no more (None while it runs)."""
+    if proc is None:
+        return None
+    return lambda: (None if proc.popen.poll() is None
+                    else f"the {proc.name} exited with status {proc.popen.returncode}")
+
+
 def _tail(proc: _Proc, n: int = 12) -> str:
     return "\n".join(f"  {proc.name}> {line}" for line in proc.lines[-n:])
 
@@ -531,7 +539,8 @@ def _fly_processes(mission: Mission, out: Path, options: RunOptions) -> dict[str
                     options,
                     f"run: {mission.name}: vehicle started (HIL {vehicle_hil}, ground {api_url})",
                 )
-            driver = stack.enter_context(VehicleDriver(api_url, log_path=out / "mavsdk.log"))
+            driver = stack.enter_context(VehicleDriver(
+                api_url, log_path=out / "mavsdk.log", gone=_exited(vehicle)))
             if options.vehicle_url:
                 from missions.vehicle_stream import StreamRecorder
 
@@ -726,6 +735,21 @@ def _follow_external_plant(
 
 
 # -- outputs ------------------------------------------------------------------------------
+def _with_vehicle_counters(out: Path, extra: dict[str, Any]) -> dict[str, Any]:
+    """``extra`` with our vehicle's side of the links (HIL counters, ground link), when it
+    wrote its summary."""
+    vehicle = _read_json(out / "vehicle_summary.json")
+    if vehicle is None:
+        return extra
+    return dict(extra, link_counters={**extra.get("link_counters", {}),
+                                      "vehicle": vehicle["counters"]},
+                ground_link_counters=vehicle.get("ground"))
+
+
+def _write_metrics(out: Path, metrics: dict[str, Any]) -> None:
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+
+
 def _outputs(
     mission: Mission,
     out: Path,
@@ -744,6 +768,12 @@ def _outputs(
         data = join_logs(out / "plant.csv", out / "vehicle.csv")
     except TelemetryError as exc:
         why = f"{aborted}; " if aborted else ""
+        if aborted:  # no telemetry to judge (e.g. a vehicle killed before its first flush)
+            from missions.verdict import ABORTED, FlightVerdict
+
+            verdict = FlightVerdict(ABORTED, f"{aborted} (no telemetry: {exc})")
+            _write_metrics(out, {"status": ABORTED, "verdict": verdict.as_dict(),
+                                 **_with_vehicle_counters(out, extra), "run_wall_s": wall_s})
         raise RunError(f"{mission.name}: {why}{exc}") from None
     telemetry_csv = out / "telemetry.csv"
     write_log(out / "telemetry.parquet", TELEMETRY_COLUMNS, data)
@@ -760,14 +790,10 @@ def _outputs(
     verdict = judge_flight(
         tel, link=LinkHealth.from_plant_summary(extra.get("plant_end")), aborted=aborted
     )
-    extra = dict(extra, run_wall_s=wall_s, rows=tel.n)
-    vehicle = _read_json(out / "vehicle_summary.json")
-    if vehicle is not None:  # our vehicle's side of the links: HIL counters, ground link
-        extra["link_counters"] = {**extra.get("link_counters", {}), "vehicle": vehicle["counters"]}
-        extra["ground_link_counters"] = vehicle.get("ground")
+    extra = _with_vehicle_counters(out, dict(extra, run_wall_s=wall_s, rows=tel.n))
     metrics = compute_metrics(tel, mission, extra=extra)
     metrics = {"status": verdict.status, "verdict": verdict.as_dict(), **metrics}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+    _write_metrics(out, metrics)
     plots = _collect_plots(plotter, mission)
     _say(
         options,
