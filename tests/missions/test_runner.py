@@ -149,6 +149,15 @@ def test_the_binary_and_the_text_logs_hold_the_same_numbers(mem_run, udp_run):
         assert len(binary[1]) >= 3000 and np.array_equal(text[1], binary[1], equal_nan=True)
 
 
+def _wait_for_tlog(runner: subprocess.Popen, tlog: Path, size: int) -> None:
+    """Until the running flight's tlog holds ``size`` bytes (60 s at most)."""
+    deadline = time.monotonic() + 60
+    while not (tlog.exists() and tlog.stat().st_size > size):
+        assert runner.poll() is None, "the runner ended before the flight was under way"
+        assert time.monotonic() < deadline, "no tlog growing within 60 s"
+        time.sleep(0.05)
+
+
 def test_a_run_killed_with_sigkill_leaves_a_readable_tlog_and_no_processes(tmp_path):
     # GIVEN a 30 s mission flown by `quadhil run` over UDP
     mission = tmp_path / "long.toml"
@@ -171,13 +180,9 @@ def test_a_run_killed_with_sigkill_leaves_a_readable_tlog_and_no_processes(tmp_p
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
+    tlog = out / "flight.tlog"
     try:
-        deadline = time.monotonic() + 60
-        tlog = out / "flight.tlog"
-        while not (tlog.exists() and tlog.stat().st_size > 200_000):
-            assert runner.poll() is None, "the runner ended before it could be killed"
-            assert time.monotonic() < deadline, "no tlog growing within 60 s"
-            time.sleep(0.05)
+        _wait_for_tlog(runner, tlog, 200_000)
         children = child_pids(runner.pid)
         assert children, "the runner has no plant / vehicle processes"
         # WHEN the runner is killed with SIGKILL part-way
@@ -274,12 +279,7 @@ def test_a_run_stopped_with_sigterm_writes_its_outputs_with_status_aborted(tmp_p
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )
     try:
-        deadline = time.monotonic() + 60
-        tlog = out / "flight.tlog"
-        while not (tlog.exists() and tlog.stat().st_size > 50_000):
-            assert runner.poll() is None, "the runner ended before it could be stopped"
-            assert time.monotonic() < deadline, "no tlog growing within 60 s"
-            time.sleep(0.05)
+        _wait_for_tlog(runner, out / "flight.tlog", 50_000)
         # WHEN the runner gets SIGTERM part-way (as a batch system stops a job)
         runner.send_signal(signal.SIGTERM)
         _, err = runner.communicate(timeout=60)
