@@ -161,7 +161,6 @@ def main(args: argparse.Namespace) -> int:
         logs=args.logs,
         plots=not args.no_plots,
         signing_key=args.signing_key,
-        plots=not args.no_plots,
     )
     previous = signal.signal(signal.SIGTERM, _interrupt)  # stop as Ctrl-C does: logs kept
     try:
