@@ -33,7 +33,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -53,6 +52,7 @@ from missions.mission_file import (
     mission_from_tables,
     resolve_mission_path,
 )
+from missions.toml_text import parse_toml, read_utf8, resolve_toml_path
 
 # The flight's figures (one row per flight) and the paper's (``missions.metrics.PAPER``).
 METRICS: tuple[tuple[str, str, str], ...] = (
@@ -155,17 +155,7 @@ class Campaign:
 # -- loading ------------------------------------------------------------------------------
 def resolve_campaign_path(name_or_path: str | Path) -> Path:
     """A campaign file, or the name of a shipped one (``missions/data/campaigns``)."""
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    shipped = shipped_campaigns()
-    key = str(name_or_path).removesuffix(".toml").replace("_", "-")
-    if key in shipped:
-        return shipped[key]
-    raise CampaignError(
-        f"{name_or_path}: no such file, and not a shipped campaign (shipped: "
-        f"{', '.join(shipped) or 'none'})"
-    )
+    return resolve_toml_path(name_or_path, shipped_campaigns(), "campaign", CampaignError)
 
 
 def shipped_campaigns() -> dict[str, Path]:
@@ -179,10 +169,7 @@ def load_campaign(
     """Read and validate a campaign (``samples`` overrides ``[campaign] samples``); with
     ``check_samples`` every sample's mission is built and validated too."""
     path = resolve_campaign_path(name_or_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CampaignError(f"{path}: cannot read: {exc.strerror}") from None
+    text = read_utf8(path, CampaignError)
     return parse_campaign(
         text, source=str(path), folder=path.parent, samples=samples, check_samples=check_samples
     )
@@ -196,10 +183,7 @@ def parse_campaign(
     samples: int | None = None,
     check_samples: bool = True,
 ) -> Campaign:
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise CampaignError(f"{source}: not valid TOML: {exc}") from None
+    doc = parse_toml(text, source, CampaignError)
     err = _Errors(source)
     for key in doc:
         if key not in ("campaign", "parameters", "criteria"):
@@ -380,10 +364,9 @@ def _base_tables(path: Path, err: _Errors) -> dict[str, Any]:
     """The base mission's tables, validated as a mission; it must fly roll pulses (the
     metrics are theirs) and leave the law and the adaptation to the campaign."""
     try:
-        text = path.read_text(encoding="utf-8")
-        doc = tomllib.loads(text)
+        doc = parse_toml(read_utf8(path, MissionError), str(path), MissionError)
         mission_from_tables(doc, source=str(path))
-    except (OSError, tomllib.TOMLDecodeError, MissionError) as exc:
+    except MissionError as exc:
         raise err.at("[campaign]", "mission", str(path), f"not a valid mission: {exc}") from None
     events = doc.get("event", [])
     if not any(e.get("action") == "roll_pulses" for e in events):

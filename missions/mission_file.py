@@ -16,9 +16,7 @@ mission as run, with every default filled in.
 from __future__ import annotations
 
 import math
-import re
 import struct
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from importlib import resources
@@ -35,6 +33,7 @@ from controller.law.events import (
     decode_event,
     encode_event,
 )
+from missions.toml_text import parse_toml, read_utf8, resolve_toml_path
 from plant.model.events import (
     AttachPayload,
     DetachPayload,
@@ -195,63 +194,17 @@ def shipped_missions() -> dict[str, Path]:
 
 def resolve_mission_path(name_or_path: str | Path) -> Path:
     """A path to an existing file, or the name of a shipped mission."""
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    if path.is_dir():
-        raise MissionError(f"{path}: is a directory, not a mission file (give a .toml file)")
-    shipped = shipped_missions()
-    key = str(name_or_path).replace("_", "-")
-    if key.endswith(".toml"):
-        key = key[: -len(".toml")]
-    if key in shipped:
-        return shipped[key]
-    raise MissionError(
-        f"{name_or_path}: no such file, and not a shipped mission (shipped: "
-        f"{', '.join(shipped) or 'none'})"
-    )
+    return resolve_toml_path(name_or_path, shipped_missions(), "mission", MissionError)
 
 
 def load_mission(name_or_path: str | Path, **overrides: Any) -> Mission:
     """Read, validate and return a mission; ``overrides`` replace ``[mission]`` keys."""
     path = resolve_mission_path(name_or_path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise MissionError(f"{path}: cannot read: {exc.strerror}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw.count(b"\n", 0, exc.start) + 1
-        raise MissionError(
-            f"{path}: not UTF-8 text: byte 0x{raw[exc.start]:02x} at byte offset {exc.start} "
-            f"(line {line}): {exc.reason} (TOML files are UTF-8)"
-        ) from None
-    return parse_mission(text, source=str(path), **overrides)
+    return parse_mission(read_utf8(path, MissionError), source=str(path), **overrides)
 
 
 def parse_mission(text: str, *, source: str = "<mission>", **overrides: Any) -> Mission:
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise MissionError(f"{source}: not valid TOML: {exc}{_repeated_key(str(exc), text)}"
-                           ) from None
-    return _build(doc, source, overrides)
-
-
-def _repeated_key(message: str, text: str) -> str:
-    """For tomllib's "Cannot overwrite a value (at line N, ...)": which key of which table
-    is given twice (tomllib names only the line)."""
-    match = re.match(r"Cannot overwrite a value \(at line (\d+),", message)
-    lines = text.splitlines()
-    if match is None or not 0 < int(match[1]) <= len(lines):
-        return ""
-    n = int(match[1])
-    line = lines[n - 1].strip()
-    key = line.split("=", 1)[0].strip() if "=" in line else line
-    table = next((t.split("#")[0].strip() for t in reversed(lines[: n - 1])
-                  if t.strip().startswith("[")), "the top level")
-    return f": the key {key} of {table} is given twice (a key may appear once in a table)"
+    return _build(parse_toml(text, source, MissionError), source, overrides)
 
 
 def mission_from_tables(doc: Mapping[str, Any], *, source: str = "<mission>") -> Mission:

@@ -165,3 +165,30 @@ def test_the_shipped_campaigns_load():
     assert small.n_flights == 200 and small.laws == ("paper", "paper-baseline", "px4", "lee")
     big = load_campaign("robustness-5000", check_samples=False)
     assert big.n_flights == 5000 and big.criteria == PAPER_CRITERIA
+
+
+def test_a_campaign_that_is_not_utf8_is_named_with_the_byte_offset(tmp_path):
+    # GIVEN a campaign file holding a Latin-1 byte (0xE9) at byte offset 20, line 2
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(b'[campaign]\nname = "d\xe9mo"\n')
+    # WHEN loaded THEN a CampaignError (not a traceback) names the file, byte, offset, line
+    with pytest.raises(CampaignError) as err:
+        load_campaign(path)
+    for word in (str(path), "not UTF-8", "0xe9", "byte offset 20", "line 2"):
+        assert word in str(err.value), str(err.value)
+
+
+def test_a_campaign_key_given_twice_is_named_with_its_table(tmp_path):
+    # GIVEN a campaign whose [campaign] table gives `samples` twice
+    msg = _refused(tmp_path, CAMPAIGN.replace("[campaign]\n", "[campaign]\nsamples = 4\n", 1))
+    # THEN the key and the table are named (tomllib itself names only the line)
+    assert "the key samples of [campaign] is given twice" in msg, msg
+
+
+def test_a_campaign_directory_is_named_as_a_directory(tmp_path):
+    # GIVEN a directory named like a campaign WHEN loaded THEN the error says what it is
+    folder = tmp_path / "sweep.toml"
+    folder.mkdir()
+    with pytest.raises(CampaignError, match="is a directory") as err:
+        load_campaign(folder)
+    assert "no such file" not in str(err.value)
