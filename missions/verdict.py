@@ -207,8 +207,11 @@ def plant_verdict(
 
 def vehicle_verdict(vehicle: Any) -> FlightVerdict:
     """What the vehicle process saw (``vehicle``: ``controller.vehicle.process.Vehicle``):
-    link lost (no HIL_SENSOR for its ``link_timeout_s`` once flying), else ok (the truth is
-    the plant's)."""
+    link lost (no HIL_SENSOR for its ``link_timeout_s`` once flying, or none at all: a
+    vehicle that never heard a plant did not fly), else ok (the truth is the plant's)."""
+    if vehicle.core.counters.ticks == 0:
+        return FlightVerdict(LINK_LOST, f"no HIL_SENSOR received on {vehicle.hil_url} (no "
+                             "plant there, or it sent nothing this vehicle accepts)")
     if vehicle.first_loss_in_flight_s is not None:
         n = vehicle.links_lost
         return FlightVerdict(

@@ -162,6 +162,20 @@ def test_the_vehicle_summary_reports_its_ticks_counters_and_own_peak_memory(tmp_
     assert 10.0 < doc["peak_rss_mb"] < 300.0
 
 
+def test_a_vehicle_that_never_hears_a_plant_does_not_report_a_good_flight():
+    # GIVEN an armed vehicle sending to a UDP port where no plant listens
+    from missions.runner import free_port
+
+    with vehicle_process("--hil", f"udpout:127.0.0.1:{free_port()}", "--arm",
+                         "--max-wall-s", "1") as proc:
+        # WHEN it runs out its wall time with no HIL_SENSOR ever received
+        _, err = proc.communicate(timeout=60)
+    # THEN it exits 1 and its last line says the link never carried a sensor frame
+    assert proc.returncode == 1, err
+    last = err.strip().splitlines()[-1]
+    assert "link lost" in last and "no HIL_SENSOR received" in last, last
+
+
 def test_disarmed_vehicle_answers_zeros(tmp_path):
     # GIVEN a vehicle started without --arm
     server = open_transport("tcpin:127.0.0.1:0")
