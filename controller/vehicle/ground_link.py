@@ -35,7 +35,7 @@ import logging
 import math
 import select
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
 
 from pymavlink.dialects.v20 import common as mav
@@ -76,7 +76,9 @@ class GroundLinkCounters:
     items. setpoints*: SET_ATTITUDE_TARGET accepted / refused; offboard_losses: switches to
     HOLD. statustexts: STATUSTEXT messages sent. warnings_suppressed: refusals not reported
     again (one STATUSTEXT and log line per cause per ``WARN_INTERVAL_S``; each is still
-    counted in its own counter). ground_peers: peers heard in the last 5 s.
+    counted in its own counter). hil_yields: loop turns whose ground reading stopped early
+    because a HIL frame was waiting (``GroundLink.hil_waiting``). ground_peers: peers heard
+    in the last 5 s.
     """
 
     frames_in: int = 0
@@ -105,6 +107,7 @@ class GroundLinkCounters:
     offboard_losses: int = 0
     statustexts: int = 0
     warnings_suppressed: int = 0
+    hil_yields: int = 0
     ground_peers: int = 0
 
 
@@ -326,6 +329,8 @@ class GroundLink:
         self.position = gs.HomeTracker(home)  # home, reset on arming (PX4)
         self.announcer = StateAnnouncer()
         self.c = _Counters()
+        # () -> True when a HIL frame waits to be read (the vehicle sets it; None: never)
+        self.hil_waiting: Callable[[], bool] | None = None
         self.streams = Streams(rates, {tm.NAMED_VALUE_FLOAT: len(tm.ESTIMATE_NAMES)})
         self._estimate_index = 0  # the next NAMED_VALUE_FLOAT of the round robin
         self.offboard = Offboard(_check_positive("offboard_timeout_s", offboard_timeout_s))
@@ -414,14 +419,20 @@ class GroundLink:
             self._run_due(now_s)
 
     def _read(self, i: int, now_s: float) -> None:
-        """Every datagram / chunk pending on link ``i`` (one transport read per recv)."""
+        """Up to ``MAX_READS_PER_SERVICE`` datagrams / chunks pending on link ``i`` (one
+        transport read per recv); it stops early when ``hil_waiting`` says a HIL frame is
+        waiting (the HIL link comes first: a flood waits, or the kernel drops it)."""
         link = self._links[i]
+        hil_waiting = self.hil_waiting
         for _ in range(MAX_READS_PER_SERVICE):
             msgs = link.recv(0.0)
             if not link.had_data:
                 return
             for msg in msgs:
                 self._handle(i, msg, now_s)
+            if hil_waiting is not None and hil_waiting():
+                self.c.hil_yields += 1
+                return
 
     def _handle(self, link: int, msg, now_s: float) -> None:
         get_type = getattr(msg, "get_type", None)

@@ -32,11 +32,12 @@ One loop, one thread (like PX4's mc_att_control module around its AttitudeContro
 from __future__ import annotations
 
 import os
+import select
 import signal
 import sys
 import time
-from collections.abc import Sequence
-from typing import TextIO
+from collections.abc import Callable, Sequence
+from typing import Any, TextIO
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -76,6 +77,17 @@ vehicle observes them: attitude, rates, NED position (from the first truth fix; 
 altitude EST_GND_ALT) and velocity from HIL_STATE_QUATERNION, the ESC commands it sent;
 rotor speeds, payload and disturbances, which no HIL message carries, are NaN."""
 
+
+
+def readable_now(transport: Any) -> Callable[[], bool] | None:
+    """() -> True when ``transport``'s socket or port has data waiting (one ``poll`` of its
+    file descriptor, about a microsecond); None for a transport without one (memory, TCP)."""
+    fileno = getattr(transport, "fileno", None)
+    if fileno is None:
+        return None
+    poller = select.poll()
+    poller.register(fileno(), select.POLLIN)
+    return lambda: bool(poller.poll(0))
 
 class Vehicle:
     """The vehicle process of one setup.
@@ -138,6 +150,7 @@ class Vehicle:
                     list(api_urls), vehicle=self.core,
                     tlog_path=None if api_tlog_path is None else str(api_tlog_path),
                 )
+                self.ground.hil_waiting = readable_now(self.link.transport)
             if log_path is not None:
                 self.log = TickLog(log_path, VEHICLE_LOG_COLUMNS)
             if truth_log_path is not None:

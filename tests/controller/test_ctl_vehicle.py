@@ -275,3 +275,26 @@ def test_the_ground_links_default_to_px4s_api_and_gcs_ports():
     # AND --api none opens none, explicit URLs replace the defaults
     assert api_urls(["none"]) == []
     assert api_urls(["udpout:127.0.0.1:15000"]) == ["udpout:127.0.0.1:15000"]
+
+
+def test_readable_now_sees_a_datagram_waiting_on_the_hil_socket():
+    # GIVEN the vehicle's udpout HIL transport and the plant's udpin one
+    from controller.vehicle.process import readable_now
+
+    plant = open_transport("udpin:127.0.0.1:0")
+    vehicle = open_transport(f"udpout:127.0.0.1:{plant.local_address[1]}")
+    try:
+        waiting = readable_now(vehicle)
+        assert waiting is not None and not waiting()  # THEN nothing waits at first
+        vehicle.send(b"hello")  # WHEN the plant learns the vehicle and answers
+        deadline = time.monotonic() + 5.0
+        while not plant.recv(0.05):
+            assert time.monotonic() < deadline
+        plant.send(b"frame")
+        deadline = time.monotonic() + 5.0
+        while not waiting():  # THEN the vehicle's socket is seen readable, without a read
+            assert time.monotonic() < deadline, "the datagram never showed"
+        assert vehicle.recv(0.5) == b"frame"
+    finally:
+        vehicle.close()
+        plant.close()

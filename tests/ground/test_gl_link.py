@@ -120,3 +120,21 @@ def test_one_spelling_rule_pymavlinks_everywhere_mavsdks_accepted(url, want):
 
     assert mavsdk_url(url) == want
     assert parse_url(url) == parse_url(want)
+
+
+def test_a_waiting_hil_frame_cuts_a_turns_ground_work_short(rig):
+    # GIVEN 20 refused COMMAND_LONGs queued by the GCS and a HIL frame said to be waiting
+    from controller.vehicle.ground_link import MAX_READS_PER_SERVICE
+
+    for k in range(20):
+        rig.gcs.send(command_long(400, 2.0 + k))  # ARM_DISARM with param1 2.0+k: refused
+    rig.gl.hil_waiting = lambda: True
+    # WHEN the loop serves the ground link once
+    rig.gl.service(rig.now_s + 1e-3)
+    # THEN one command was handled, and the turn went back to the HIL link
+    assert rig.gl.counters.commands == 1 and rig.gl.counters.hil_yields == 1
+    # AND with no HIL frame waiting a turn reads its full share
+    rig.gl.hil_waiting = lambda: False
+    rig.gl.service(rig.now_s + 2e-3)
+    assert rig.gl.counters.commands == 1 + MAX_READS_PER_SERVICE
+    assert rig.gl.counters.hil_yields == 1
