@@ -51,6 +51,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from hil_bridge.records import (
     FIELDS_RESET,
+    MODE_FLAG_SAFETY_ARMED,
     ActuatorFrame,
     GpsFrame,
     GroundTruthFrame,
@@ -125,6 +126,8 @@ class SimulatorEnd:
         self.rtt_ns = 0  # the round trip of the last reply that answered a tick [ns]
         self._backlog: deque[Any] = deque()
         self._c = link.counters
+        # time_usec of the first armed reply that came too late to be applied (None: none)
+        self.first_stale_armed_t_us: int | None = None
 
     # ------------------------------------------------------------------ sending
 
@@ -191,6 +194,9 @@ class SimulatorEnd:
                     c.duplicate_replies += 1
                 else:
                     c.stale_replies += 1
+                    if self.first_stale_armed_t_us is None and item.mode & MODE_FLAG_SAFETY_ARMED:
+                        # the vehicle armed on a tick whose answer came too late (real time)
+                        self.first_stale_armed_t_us = item.t_us
             elif kind is SensorFrame or kind is GpsFrame or kind is GroundTruthFrame:
                 c.unexpected_msgid += 1
             else:

@@ -116,6 +116,14 @@ class PlantRunResult:
         return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("nan")
 
 
+def _first_armed(applied_t_us: int | None, stale_t_us: int | None) -> int | None:
+    """The ``time_usec`` the vehicle's first armed reply answered: the applied one, or an
+    earlier armed reply that came too late to be applied (real time on a loaded host)."""
+    if stale_t_us is None or (applied_t_us is not None and applied_t_us <= stale_t_us):
+        return applied_t_us
+    return stale_t_us
+
+
 class PlantLoop:
     """One flight of ``sim`` over ``link``.
 
@@ -319,7 +327,7 @@ class PlantLoop:
             first_link_loss_s=self.first_link_loss_s,
             ground_hit=self.ground_hit,
             mission_time_s=None if sim.mission_time_us is None else sim.mission_time_us * 1e-6,
-            armed_reply_t_us=sim.armed_reply_t_us,
+            armed_reply_t_us=_first_armed(sim.armed_reply_t_us, self.end.first_stale_armed_t_us),
         )
 
     def close_log(self) -> None:

@@ -53,6 +53,23 @@ def test_strict_stale_reply_is_counted_and_does_not_answer():
     assert sim.poll_reply(0.0).t_us == 2000
 
 
+def test_an_armed_reply_too_late_to_apply_is_remembered_as_the_vehicles_start():
+    # GIVEN a real-time plant at tick 2000: the vehicle's disarmed answer to 1000 applied,
+    # then its first armed answer, to 1000's successor 1500, arriving after tick 2000 went
+    sim, ctl = _ends("px4", hold_timeout_s=0.05)
+    sim.send_tick(sensor(1000))
+    ctl.answer(actuator(ctl.poll(0.0).t_us, mode=1))  # disarmed
+    sim.wait_reply()
+    sim.send_tick(sensor(2000))
+    ctl.link.send(actuator(1500))  # armed (mode 129), answering a tick the plant left
+    # WHEN the plant polls THEN the late reply is not applied, but its time is kept
+    assert sim.poll_reply(0.0) is None and sim.link.counters.snapshot().stale_replies == 1
+    assert sim.first_stale_armed_t_us == 1500
+    ctl.link.send(actuator(1200, mode=1))  # a later disarmed stale reply changes nothing
+    sim.poll_reply(0.0)
+    assert sim.first_stale_armed_t_us == 1500
+
+
 def test_strict_missing_reply_raises_naming_tick_and_counters():
     # GIVEN a tick nobody answers and a 50 ms strict timeout
     sim, _ = _ends(reply_timeout_s=0.05)
