@@ -27,7 +27,13 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from hil_bridge.counters import LatencyHistogram
-from hil_bridge.records import ActuatorFrame, GpsFrame, GroundTruthFrame, SensorFrame
+from hil_bridge.records import (
+    MODE_FLAG_SAFETY_ARMED,
+    ActuatorFrame,
+    GpsFrame,
+    GroundTruthFrame,
+    SensorFrame,
+)
 
 _perf_ns = time.perf_counter_ns
 
@@ -171,6 +177,8 @@ class RealtimeSimulatorEnd:
         self.on_link_lost = on_link_lost
         self.on_link_restored = on_link_restored
         self.latest: ActuatorFrame | None = None
+        # time_usec of the earliest armed reply received, applied or not (None: none yet)
+        self.first_armed_t_us: int | None = None
         self.lost = False
         self.link_losses = 0
         self.link_restorations = 0
@@ -207,6 +215,10 @@ class RealtimeSimulatorEnd:
                     break
         else:
             key = None
+        if a.mode & MODE_FLAG_SAFETY_ARMED and (
+            self.first_armed_t_us is None or t < self.first_armed_t_us
+        ):  # the vehicle's flight start, even if a later reply supersedes this one unapplied
+            self.first_armed_t_us = t
         if key is None:
             c.stale_replies += 1
             return

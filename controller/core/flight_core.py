@@ -371,7 +371,7 @@ class FlightCore:
             hil_connected=self._have_sensor,
             q_NB=self._q_est if have else None,
             omega_B_rad_s=self._w_est if have else None,
-            q_NB_cmd=self.generator.q_c if self._flying else None,
+            q_NB_cmd=self._cmd_last[0] if self._flying else None,  # this tick's q_c
             omega_B_cmd_rad_s=self._omega_cmd_B() if self._flying else None,
             thrust_cmd=f_cmd / self._f_total_max,
             accel_B_m_s2=s.accel_B_m_s2 if s is not None else None,

@@ -445,7 +445,7 @@ void fc_get_telemetry(const fc_core *c, fc_telemetry *t)
     copy(t->q_NB, c->q_est, 4);
     copy(t->omega_B_rad_s, c->w_est, 3);
     t->has_command = c->flying;
-    copy(t->q_NB_cmd, c->gen.q_c, 4);
+    copy(t->q_NB_cmd, c->cmd_q, 4); /* the q_c of the last tick (gen.q_c is the next one) */
     /* the command rate of the last tick in body components */
     quat_conj(c->cmd_q, cq);
     quat_mul(cq, c->cmd_qb, qe);

@@ -116,12 +116,12 @@ class PlantRunResult:
         return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("nan")
 
 
-def _first_armed(applied_t_us: int | None, stale_t_us: int | None) -> int | None:
-    """The ``time_usec`` the vehicle's first armed reply answered: the applied one, or an
-    earlier armed reply that came too late to be applied (real time on a loaded host)."""
-    if stale_t_us is None or (applied_t_us is not None and applied_t_us <= stale_t_us):
-        return applied_t_us
-    return stale_t_us
+def _first_armed(*t_us: int | None) -> int | None:
+    """The ``time_usec`` the vehicle's first armed reply answered: the earliest of the one
+    applied and those that were not (real time on a loaded host: a reply that came too late,
+    or one a later reply superseded before its tick); None when none came."""
+    known = [t for t in t_us if t is not None]
+    return min(known) if known else None
 
 
 class PlantLoop:
@@ -184,6 +184,7 @@ class PlantLoop:
         self.ground_hit: tuple[float, float] | None = None
         self._airborne = False
         self._queue = self.end.other_messages  # where non-HIL messages arrive
+        self._rt_armed_t_us: int | None = None  # real time: the earliest armed reply
         self._next_heartbeat_us = 0
         self._last_tick_us: int | None = None  # t_us of the flight's last tick, once known
         self._gui = sim.world.gui
@@ -327,7 +328,8 @@ class PlantLoop:
             first_link_loss_s=self.first_link_loss_s,
             ground_hit=self.ground_hit,
             mission_time_s=None if sim.mission_time_us is None else sim.mission_time_us * 1e-6,
-            armed_reply_t_us=_first_armed(sim.armed_reply_t_us, self.end.first_stale_armed_t_us),
+            armed_reply_t_us=_first_armed(
+                sim.armed_reply_t_us, self.end.first_stale_armed_t_us, self._rt_armed_t_us),
         )
 
     def close_log(self) -> None:
@@ -460,6 +462,7 @@ class PlantLoop:
             stats = rt.finish()
             self.link_losses = stats.link_losses
             self.realtime_stats = stats
+            self._rt_armed_t_us = rt.first_armed_t_us
 
 
 def run_memory(

@@ -226,3 +226,41 @@ def test_silence_loses_the_link_and_a_reply_restores_it():
         th.join(2.0)
     assert not rt.lost and back[-1] is not None and events == ["lost", "restored"]
     assert rt.stats().link_losses == 1 and rt.stats().link_restorations == 1
+
+
+def test_an_armed_reply_past_the_window_is_remembered_as_the_vehicles_start():
+    # GIVEN a real-time plant (window 4 ticks) on a simulated clock whose vehicle reads the
+    # first tick, then stalls 10 ticks before its armed answer to it arrives
+    clock = SimClock()
+    a, b = memory_pair()
+    plant_link = MavLink(a, 1, 200)
+    rt = RealtimeSimulatorEnd(_SimTimeLink(plant_link, clock), 500.0, window_ticks=4,
+                              clock_ns=clock, sleep=clock.sleep)
+    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
+    rt.step(sensor(2000))
+    first = ctl.poll(0.0)
+    for k in range(2, 12):
+        rt.step(sensor(k * 2000))
+    ctl.answer(actuator(first.t_us))  # armed (mode 129), 10 ticks late
+    rt.finish(drain_s=0.01)
+    # THEN it is stale (its tick left the window): never applied, but its time is kept
+    assert plant_link.counters.snapshot().stale_replies == 1 and rt.latest is None
+    assert rt.first_armed_t_us == 2000
+
+
+def test_an_armed_reply_superseded_before_its_tick_is_still_the_vehicles_start():
+    # GIVEN a real-time plant on a simulated clock, and the vehicle's armed answers to its
+    # first two ticks both arriving before the plant's third tick
+    clock = SimClock()
+    a, b = memory_pair()
+    plant_link = MavLink(a, 1, 200)
+    rt = RealtimeSimulatorEnd(_SimTimeLink(plant_link, clock), 500.0, clock_ns=clock,
+                              sleep=clock.sleep)
+    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
+    rt.step(sensor(2000))
+    rt.step(sensor(4000))
+    for _ in range(2):
+        ctl.answer(actuator(ctl.poll(0.0).t_us))  # armed (mode 129)
+    applied = rt.step(sensor(6000))
+    # THEN the tick flies the newer one (zero-order hold), the older is the flight start
+    assert applied.t_us == 4000 and rt.first_armed_t_us == 2000

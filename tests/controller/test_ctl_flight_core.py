@@ -226,3 +226,21 @@ def test_every_registered_law_builds(law):
     # GIVEN each law of the comparison WHEN a flight core is built with it THEN it is that law
     core = FlightCore(VehicleSetup(law=law))
     assert core.law.name == law
+
+
+def test_the_streamed_command_is_the_one_the_tick_flew():
+    # GIVEN an armed core in mission mode flying a 20° roll pulse (q_c moves every tick)
+    core = _core()
+    core.load_mission([RollPulses(10_000, math.radians(20.0), 50_000, 1, 0, True)])
+    assert core.set_mode(MODE_MISSION).accepted
+    core.arm()
+    moved = 0
+    for k in range(60):
+        core.step(_hover_frame(k))
+        row = dict(zip(VEHICLE_LOG_COLUMNS, core.log_row()))
+        # THEN the telemetry's q_c (ATTITUDE_TARGET) is the logged command of that tick,
+        # not the generator's state for the next one
+        logged = tuple(row[f"cmd_q{c}"] for c in "wxyz")
+        assert core.telemetry().q_NB_cmd == logged, k
+        moved += core.generator.q_c != logged
+    assert moved > 30  # the generator's state did run ahead on most ticks

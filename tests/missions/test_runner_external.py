@@ -111,6 +111,17 @@ def test_flying_a_running_plant_logs_the_plant_as_the_vehicle_sees_it(tmp_path):
     assert np.nanmax(diff[:, :4]) < 1e-4 and np.nanmax(diff[:, 4]) < 0.05
 
 
+def _ticks_behind(got: np.ndarray, want: np.ndarray, most: int) -> np.ndarray:
+    """Per tick, how many ticks back ``want`` held the value ``got`` shows (float32
+    precision), the fewest; -1 where none of the last ``most`` ticks did."""
+    lag = np.full(len(got), -1)
+    for d in range(most, -1, -1):
+        past = np.full(len(got), np.nan)
+        past[d:] = want[: len(want) - d]
+        lag[np.abs(got - past) < 1e-6] = d
+    return lag
+
+
 def test_flying_a_running_vehicle_rebuilds_its_side_from_its_telemetry(tmp_path):
     # GIVEN a vehicle started by hand (its own log as the reference), dialing a plant's port
     hil = free_port(socket.SOCK_STREAM)
@@ -142,7 +153,7 @@ def test_flying_a_running_vehicle_rebuilds_its_side_from_its_telemetry(tmp_path)
         _stop(vehicle)
     assert result.metrics["ticks"] >= 2990
     # THEN the reference rebuilt from the mission equals the vehicle's own, tick for tick,
-    # and the streamed estimate and command are within the stream's hold (4 ms at 250 Hz)
+    # and the streamed estimate and command are held copies of the vehicle's own values
     names = ["mission_t_us", "ref_qx", "cmd_qx", "est_qx"]
     t_rec, rec = _columns(tmp_path / "run" / "vehicle.csv", names)
     t_own, own = _columns(tmp_path / "own_vehicle.csv", names)
@@ -151,10 +162,15 @@ def test_flying_a_running_vehicle_rebuilds_its_side_from_its_telemetry(tmp_path)
     assert np.array_equal(rec[ir][flying, 0], own[io][flying, 0])  # same mission time
     assert np.max(np.abs(rec[ir][flying, 1] - own[io][flying, 1])) < 1e-6
     for k in (2, 3):  # q_c, estimate: held from the first streamed sample on
-        got, want = rec[ir][flying, k], own[io][flying, k]
-        held = ~np.isnan(got)
+        behind = _ticks_behind(rec[ir][:, k], own[io][:, k], 50)[flying]
+        held = ~np.isnan(rec[ir][flying, k])
         assert held.mean() > 0.99
-        assert np.max(np.abs(got[held] - want[held])) < 0.01
+        # every held value is one the vehicle had (float32), never a later one, at most 50
+        # ticks before (from the 50th flying tick on: an earlier one may hold a sample from
+        # before the flight, which the vehicle's own log leaves NaN); within the stream's
+        # period (4 ticks at 250 Hz) on most ticks (a loaded host delays or drops samples)
+        assert np.all(behind[50:][held[50:]] >= 0)
+        assert (behind[held] <= 4).mean() > 0.9
 
 
 @pytest.mark.parametrize("link", ["udp", "tcp"])

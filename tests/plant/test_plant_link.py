@@ -308,13 +308,13 @@ def test_tlog_records_every_frame_and_signing_passes_through(tmp_path):
     assert signed == 100 and actuators == 100
 
 
-def test_the_vehicles_start_is_its_first_armed_answer_applied_or_too_late():
-    # GIVEN the first armed reply applied and the first one that came too late (real time)
+def test_the_vehicles_start_is_its_first_armed_answer_applied_or_not():
+    # GIVEN the first armed reply applied and earlier ones that were not (real time)
     from plant.process.simulator_link import _first_armed
 
-    # THEN the earlier of the two is the tick the vehicle armed on; one alone is itself
-    assert _first_armed(2000, 1500) == 1500
-    assert _first_armed(1000, 1500) == 1000
-    assert _first_armed(2000, None) == 2000
-    assert _first_armed(None, 1500) == 1500
-    assert _first_armed(None, None) is None
+    # THEN the earliest is the tick the vehicle armed on; none at all is None
+    assert _first_armed(2000, 1500, None) == 1500
+    assert _first_armed(1000, None, 1500) == 1000
+    assert _first_armed(2000, None, None) == 2000
+    assert _first_armed(None, None, 1500) == 1500
+    assert _first_armed(None, None, None) is None
