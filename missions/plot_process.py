@@ -22,6 +22,8 @@ import sys
 import threading
 from pathlib import Path
 
+from missions.processes import die_with_parent
+
 # the figures of missions.plots split into shares of about equal drawing time (measured)
 SHARES = (
     ("attitude.png", "tracking_error.png", "roll_closeup.png"),
@@ -76,6 +78,7 @@ class PlotWorkers:
                 stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE,
                 text=True,
+                preexec_fn=die_with_parent,  # a runner killed with SIGKILL leaves none
             )
             for share in shares
         ]

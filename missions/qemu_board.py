@@ -19,12 +19,11 @@ import re
 import shutil
 import signal
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
-from missions.processes import terminate
+from missions.processes import die_with_parent, terminate
 
 REPO = Path(__file__).resolve().parents[1]
 FIRMWARE = REPO / "firmware"
@@ -76,14 +75,6 @@ def run_make(args: list[str], what: str) -> None:
         raise QemuBoardError(f"building the {MACHINE} {what} failed:\n{tail}")
 
 
-def _die_with_parent() -> None:
-    """In the child before exec: SIGKILL when the parent dies (Linux), so no QEMU is left."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL, 0, 0, 0)
-
-
 class QemuBoard:
     """One running QEMU mps2-an386 with the image; ``hil_device`` / ``ground_device`` are its
     UART0 / UART1 pseudo-terminals. A context manager: leaving it stops QEMU."""
@@ -131,7 +122,7 @@ class QemuBoard:
             text=True,
             bufsize=1,
             start_new_session=True,
-            preexec_fn=_die_with_parent,
+            preexec_fn=die_with_parent,
         )
         self._reader = threading.Thread(target=self._pump, name="qemu-output", daemon=True)
         self._reader.start()

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from missions.mission_file import Mission
-from missions.processes import terminate
+from missions.processes import die_with_parent, terminate
 
 if TYPE_CHECKING:
     from missions.metrics import Telemetry
@@ -315,16 +315,6 @@ class _Proc:
     reader: threading.Thread | None = None
 
 
-def _die_with_parent() -> None:
-    """In the child before exec: get SIGKILL when the runner dies (Linux PR_SET_PDEATHSIG),
-    so a runner killed with SIGKILL leaves no plant or vehicle behind."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
-
-
 def _start(
     name: str,
     argv: list[str],
@@ -343,7 +333,7 @@ def _start(
         text=True,
         bufsize=1,
         start_new_session=True,
-        preexec_fn=_die_with_parent,
+        preexec_fn=die_with_parent,
     )
     proc = _Proc(name, popen, log_path)
 

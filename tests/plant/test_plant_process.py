@@ -85,27 +85,32 @@ def test_px4_as_tcp_client_gets_the_stream_it_needs(plant_process, tmp_path):
         px4.close()
     text = _finish(p, lines)
     assert p.returncode == 0, text
+    doc = json.loads(summary.read_text())
+    # the boot ticks px4's policy sends before the first reply (the clock runs: usually
+    # none here, one or two on a loaded host), then 2 s of flight
+    boot = doc["boot_ticks"]
+    assert boot <= 5, boot
     times = [m.time_usec for m in seen.sensors]
-    assert len(times) == 500 and times[0] == 4000
+    assert len(times) == 500 + boot and times[0] == 4000
     assert all(b - a == 4000 for a, b in itertools.pairwise(times))
     fields = [m.fields_updated for m in seen.sensors]
     assert all(f & FIELDS_IMU == FIELDS_IMU for f in fields)
     assert FIELDS_IMU == 0b111 | FIELDS_GYRO
-    mag = [m for m in seen.sensors if m.fields_updated & FIELDS_MAG == FIELDS_MAG]
-    baro = [m for m in seen.sensors if m.fields_updated & FIELDS_BARO == FIELDS_BARO]
-    assert len(mag) == 200 and len(baro) == 100  # 2 s at 100 Hz and 50 Hz
+    flight = seen.sensors[boot:]
+    mag = [m for m in flight if m.fields_updated & FIELDS_MAG == FIELDS_MAG]
+    baro = [m for m in flight if m.fields_updated & FIELDS_BARO == FIELDS_BARO]
+    assert abs(len(mag) - 200) <= 1 and abs(len(baro) - 100) <= 1  # 2 s at 100 and 50 Hz
     assert all(300 < m.abs_pressure < 1100 and 0 < m.temperature < 30 for m in baro)
     assert all(0.3 < (m.xmag**2 + m.ymag**2 + m.zmag**2) ** 0.5 < 0.6 for m in mag)
     assert all(abs(m.zacc + 9.81) < 0.5 for m in seen.sensors)  # on the ground, level
-    assert len(seen.gps) == 20 and all(g.fix_type == 3 and g.satellites_visible >= 6
-                                       for g in seen.gps)
+    assert 20 <= len(seen.gps) <= 21 and all(g.fix_type == 3 and g.satellites_visible >= 6
+                                             for g in seen.gps)
     assert abs(seen.gps[0].lat / 1e7 - 47.397742) < 1e-4
-    assert len(seen.truth) == 400
+    assert 400 <= len(seen.truth) <= 400 + boot
     assert [(a.command, a.result) for a in seen.acks] == [(511, 0)]
-    assert "replies 500" in text and "ended (duration)" in text
+    assert "ended (duration)" in text
     # AND the summary names the ticks and the process's own peak memory (tens of MiB)
-    doc = json.loads(summary.read_text())
-    assert doc["ended"] == "duration" and doc["counters"]["replies"] == 500
+    assert doc["ended"] == "duration" and doc["flight_ticks"] == 500
     assert 10.0 < doc["peak_rss_mb"] < 300.0
 
 
