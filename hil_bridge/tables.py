@@ -70,7 +70,10 @@ def read(path: Path) -> tuple[list[str], np.ndarray]:
     if path.suffix == ".parquet":
         import pyarrow.parquet as pq
 
-        table = pq.read_table(path)
+        # ParquetFile, not read_table: the same table without importing pyarrow.dataset
+        # (0.1-0.2 s of every run's critical path)
+        with pq.ParquetFile(path) as f:
+            table = f.read()
         columns = list(table.column_names)
     else:
         with open(path, encoding="ascii") as f:

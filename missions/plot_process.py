@@ -22,6 +22,7 @@ import sys
 import threading
 from pathlib import Path
 
+from missions.plot_names import FIGURE_NAMES
 from missions.processes import die_with_parent
 
 # the figures of missions.plots split into shares of about equal drawing time (measured)
@@ -106,8 +107,6 @@ class PlotWorkers:
     def collect(self) -> list[Path]:
         """The paths the workers wrote, in ``missions.plots`` order; ``PlotError`` if one
         failed or did not finish within the timeout."""
-        from missions.plots import FIGURE_NAMES
-
         written: list[Path] = []
         for t, p, k in zip(self._threads, self._procs, range(len(self._procs))):
             t.join()

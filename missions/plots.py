@@ -23,6 +23,7 @@ import numpy as np
 
 from missions.attitude_arrays import angle_between_deg
 from missions.metrics import Telemetry
+from missions.plot_names import FIGURE_NAMES
 
 REF, CMD, ACT = "0.6", "tab:red", "tab:blue"
 
@@ -33,6 +34,17 @@ def _save(fig, path: Path) -> bool:
     fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
     plt.close(fig)
     return True
+
+
+def _layout(fig, title: bool = True, xlabel: bool = True) -> None:
+    """Fixed margins in inches (what ``tight_layout`` finds for these figures, without the
+    extra text-layout pass it costs: about a third of each figure's drawing time)."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(
+        left=1.05 / w, right=1.0 - 0.2 / w,
+        bottom=(0.55 if xlabel else 0.3) / h, top=1.0 - (0.4 if title else 0.15) / h,
+        wspace=0.22, hspace=0.25,
+    )
 
 
 def _marks(ax, mission: Any) -> None:
@@ -60,7 +72,7 @@ def _attitude(tel: Telemetry, mission: Any, path: Path) -> bool:
     axes[0].legend(loc="upper right", fontsize=8)
     axes[0].set_title(f"{mission.name}: attitude (dashed red: adaptation switch, dotted: payload)")
     axes[-1].set_xlabel("mission time [s]")
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, path)
 
 
@@ -104,7 +116,7 @@ def _closeup(tel: Telemetry, mission: Any, path: Path) -> bool:
         ax.set_ylabel("roll [deg]")
         ax.grid(alpha=0.3)
     axes[0][0].legend(loc="best", fontsize=8)
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, path)
 
 
@@ -137,7 +149,7 @@ def _estimates(tel: Telemetry, mission: Any, path: Path) -> bool:
         ax.legend(loc="upper right", fontsize=7, ncol=3)
     axes[-1].set_xlabel("mission time [s]")
     axes[0].set_title(f"{mission.name}: adaptive estimates")
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, path)
 
 
@@ -152,7 +164,7 @@ def _errors(tel: Telemetry, mission: Any, path: Path) -> bool:
     ax.set_xlabel("mission time [s]")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
+    _layout(fig, title=False)
     return _save(fig, path)
 
 
@@ -171,21 +183,20 @@ def _rotors(tel: Telemetry, mission: Any, path: Path) -> bool:
         _marks(ax, mission)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=7, ncol=4)
-    fig.tight_layout()
+    _layout(fig, title=False)
     return _save(fig, path)
 
 
-# each figure: its file, and the function that draws it (False: the flight has no data for it)
-_FIGURES = (
-    ("attitude.png", _attitude),
-    ("roll_closeup.png", _closeup),
-    ("adaptive_estimates.png", _estimates),
-    ("tracking_error.png", _errors),
-    ("rotors.png", _rotors),
-)
-
-
-FIGURE_NAMES = tuple(name for name, _draw in _FIGURES)
+# each figure (``missions.plot_names.FIGURE_NAMES``, in its order) and the function that
+# draws it (False: the flight has no data for it)
+_DRAW = {
+    "attitude.png": _attitude,
+    "roll_closeup.png": _closeup,
+    "adaptive_estimates.png": _estimates,
+    "tracking_error.png": _errors,
+    "rotors.png": _rotors,
+}
+_FIGURES = tuple((name, _DRAW[name]) for name in FIGURE_NAMES)
 
 
 def write_plots(

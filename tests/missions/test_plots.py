@@ -31,3 +31,33 @@ def test_the_middle_panel_is_lambda_hat_over_its_design_value():
     assert np.all(np.abs(j_ratio - 0.6) < 0.05)
     np.testing.assert_array_equal(theta[0], [0.1, 0.2])
     np.testing.assert_array_equal(taud[2], [3.0, -3.0])
+
+
+def test_the_plot_workers_shares_and_the_drawers_cover_the_figures_exactly_once():
+    # GIVEN the figure names the runner orders by (no matplotlib import) and the two
+    # workers' shares  THEN every figure is in exactly one share and has one drawer
+    from missions.plot_names import FIGURE_NAMES
+    from missions.plot_process import SHARES
+    from missions.plots import _DRAW
+
+    shared = [name for share in SHARES for name in share]
+    assert sorted(shared) == sorted(FIGURE_NAMES) and len(set(shared)) == len(shared)
+    assert set(_DRAW) == set(FIGURE_NAMES)
+
+
+def test_the_runner_process_orders_the_plots_without_importing_matplotlib():
+    # GIVEN a fresh interpreter  WHEN it imports the plot workers' module and collects
+    # (what the runner's main process does to start, hand over and collect the plots)
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "from missions.plot_process import PlotWorkers\n"
+            "w = PlotWorkers.__new__(PlotWorkers)  # no worker processes: collect's own work\n"
+            "w._threads, w._procs, w._results = [], [], []\n"
+            "assert w.collect() == []\n"
+            "print('matplotlib' in sys.modules, 'missions.plots' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, check=True).stdout.split()
+    # THEN neither matplotlib nor the figure code was imported (about a second saved)
+    assert out == ["False", "False"]
