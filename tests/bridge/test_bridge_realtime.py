@@ -1,12 +1,10 @@
-"""Real-time pacing and the real-time simulator end (wall clock is the subject here).
-
-Tolerances are wide enough for a shared 2-core machine; the checks are about the schedule's
-arithmetic (absolute deadlines, no drift) and the counting rules, not speed.
+"""Real-time pacing and the real-time simulator end, on a simulated wall clock (one test on the
+host clock checks only that a wait never returns early): the checks are about the schedule's
+arithmetic (absolute deadlines, no drift) and the counting rules, never the host's speed.
 """
 
 from __future__ import annotations
 
-import threading
 import time
 
 import pytest
@@ -92,35 +90,6 @@ def test_pacer_on_the_host_clock_wakes_after_its_deadline():
         assert time.perf_counter_ns() >= deadline
 
 
-def _vehicle(ctl: ControllerEnd, stop: threading.Event, delay_s: float = 0.0, every: int = 1):
-    n = 0
-    while not stop.is_set():
-        s = ctl.poll(0.05)
-        if s is None:
-            continue
-        n += 1
-        if delay_s:
-            time.sleep(delay_s)
-        if n % every == 0:
-            ctl.answer(actuator(s.t_us))
-        else:
-            ctl.current = None  # this vehicle skips a frame on purpose (no answer sent)
-
-
-def _rt(rate_hz=500.0, **kw):
-    a, b = memory_pair()
-    rt = RealtimeSimulatorEnd(MavLink(a, 1, 200), rate_hz, **kw)
-    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
-    return rt, ctl
-
-
-def _run(rt: RealtimeSimulatorEnd, n: int, t_start: int = 0) -> list:
-    cmds = []
-    for k in range(n):
-        cmds.append(rt.step(sensor(t_start + (k + 1) * 2000)))
-    return cmds
-
-
 class _SimTimeLink:
     """A link whose waits pass on a ``SimClock``: a receive that finds nothing spends its
     whole timeout there (and none of the host's)."""
@@ -182,48 +151,60 @@ def test_slow_vehicle_replies_are_late():
 
 
 def test_unanswered_ticks_are_missing_after_the_window():
-    # GIVEN a vehicle answering every other frame, window 8 ticks
-    rt, ctl = _rt(window_ticks=8)
-    stop = threading.Event()
-    th = threading.Thread(target=_vehicle, args=(ctl, stop, 0.0, 2))
-    th.start()
-    try:
-        _run(rt, 100)
-    finally:
-        stop.set()
-        th.join(2.0)
-    rt.finish()
-    snap = rt.link.counters.snapshot()
-    assert snap.missing_replies == pytest.approx(50, abs=5)
-    assert snap.replies + snap.late_replies == pytest.approx(50, abs=5)
+    # GIVEN 500 Hz on a simulated clock, window 8 ticks, and a vehicle that answers every
+    # other frame at once and never the others
+    clock = SimClock()
+    a, b = memory_pair()
+    plant_link = MavLink(a, 1, 200)
+    rt = RealtimeSimulatorEnd(_SimTimeLink(plant_link, clock), 500.0, window_ticks=8,
+                              clock_ns=clock, sleep=clock.sleep)
+    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
+    for k in range(100):
+        rt.step(sensor((k + 1) * 2000))
+        s = ctl.poll(0.0)
+        if k % 2 == 0:
+            ctl.answer(actuator(s.t_us))
+        else:
+            ctl.current = None  # this frame is skipped on purpose (no answer sent)
+    rt.finish(drain_s=0.01)
+    snap = plant_link.counters.snapshot()
+    # THEN the 50 unanswered ticks are missing (pushed out of the window, or still pending
+    # at the end) and the 50 answers are on-time replies
+    assert snap.missing_replies == 50 and snap.replies == 50 and snap.late_replies == 0
 
 
 def test_silence_loses_the_link_and_a_reply_restores_it():
-    # GIVEN a vehicle that answers, then stops for 100 ms, then answers again
+    # GIVEN 500 Hz on a simulated clock (30 ms silence timeout) and a vehicle that answers
+    # 20 ticks at once, is silent for 50 ticks (100 ms), then answers again
     events = []
-    rt, ctl = _rt(
-        silence_timeout_s=0.03,
+    clock = SimClock()
+    a, b = memory_pair()
+    rt = RealtimeSimulatorEnd(
+        _SimTimeLink(MavLink(a, 1, 200), clock), 500.0, silence_timeout_s=0.03,
         on_link_lost=lambda: events.append("lost"),
         on_link_restored=lambda: events.append("restored"),
+        clock_ns=clock, sleep=clock.sleep,
     )
-    stop = threading.Event()
-    th = threading.Thread(target=_vehicle, args=(ctl, stop))
-    th.start()
-    cmds = _run(rt, 20)
-    stop.set()
-    th.join(2.0)
-    quiet = _run(rt, 50, t_start=20 * 2000)
+    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
+
+    def fly(first: int, n: int, answering: bool) -> list:
+        cmds = []
+        for k in range(first, first + n):
+            cmds.append(rt.step(sensor((k + 1) * 2000)))
+            s = ctl.poll(0.0)
+            if answering:
+                ctl.answer(actuator(s.t_us))
+            else:
+                ctl.current = None
+        return cmds
+
+    cmds = fly(0, 20, True)
+    quiet = fly(20, 50, False)
     # THEN after 30 ms of silence the link is lost and step returns None
-    assert rt.lost and quiet[-1] is None and events == ["lost"]
     assert cmds[-1] is not None
-    stop.clear()
-    th = threading.Thread(target=_vehicle, args=(ctl, stop))
-    th.start()
-    try:
-        back = _run(rt, 20, t_start=70 * 2000)
-    finally:
-        stop.set()
-        th.join(2.0)
+    assert rt.lost and quiet[-1] is None and events == ["lost"]
+    # AND the first reply after it restores the link
+    back = fly(70, 20, True)
     assert not rt.lost and back[-1] is not None and events == ["lost", "restored"]
     assert rt.stats().link_losses == 1 and rt.stats().link_restorations == 1
 
