@@ -32,9 +32,8 @@ from hil_bridge.codec import (
     MSG_ID_HIL_GPS,
     MSG_ID_HIL_SENSOR,
     MSG_ID_HIL_STATE_QUATERNION,
-    PAYLOAD_LEN,
-    SIGNATURE_LEN,
 )
+from hil_bridge.wire import PAYLOAD_LEN, SIGNATURE_LEN
 
 FRAME_OVERHEAD_BYTES = 12  # 10-byte MAVLink 2 header + 2-byte checksum
 MSG_ID_HEARTBEAT = 0

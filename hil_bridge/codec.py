@@ -3,18 +3,14 @@
 The fast path packs and unpacks the payload of ``HIL_SENSOR`` (107), ``HIL_ACTUATOR_CONTROLS``
 (93), ``HIL_GPS`` (113) and ``HIL_STATE_QUATERNION`` (115) with one precompiled
 ``struct.Struct`` each, in the wire order of pymavlink's generated common dialect (fields
-sorted by type size), and frames them as MAVLink 2:
-
-    0xFD | len | incompat | compat | seq | sysid | compid | msgid (3 B LE) | payload | crc (2 B LE)
-    [| link_id | timestamp (6 B LE) | signature (6 B)]   when incompat bit 0 (signed) is set
+sorted by type size), and frames them as MAVLink 2 (layout and checksum: ``hil_bridge.wire``).
 
 * The payload's trailing zero bytes are cut on send (keeping at least one byte), and a short
   payload is zero-extended on receive, as the MAVLink 2 spec and pymavlink do.
-* The checksum is CRC-16/MCRF4XX (X.25) over everything after the magic byte plus the
-  message's ``crc_extra`` byte; it is computed by ``fastcrc`` (Rust), the implementation
-  pymavlink itself uses, with a table-driven pure-Python fallback.
-* Message ids, field order and ``crc_extra`` come from ``pymavlink.dialects.v20.common``;
-  every other message of that dialect is framed from pymavlink's own payload packer.
+* Field order comes from ``pymavlink.dialects.v20.common`` (checked at import); every other
+  message of that dialect is framed from pymavlink's own payload packer.
+* ``FAST_DECODERS`` (message id -> frame -> record) are the decoders of the link's receive
+  path; ``Encoder`` is its encoder.
 
 Record <-> wire units: HIL_SENSOR is SI (gauss, hPa) as in the records; HIL_GPS carries degE7,
 mm, cm and cm/s, cdeg; HIL_STATE_QUATERNION carries degE7, mm, cm/s and mG. Encoding then
@@ -46,13 +42,7 @@ from hil_bridge.records import (
     GroundTruthFrame,
     SensorFrame,
 )
-
-MAGIC_V2 = 0xFD
-HEADER_LEN = 10
-CRC_LEN = 2
-SIGNATURE_LEN = 13  # link id (1) + timestamp (6) + signature (6)
-IFLAG_SIGNED = 0x01
-MAX_PAYLOAD_LEN = 255
+from hil_bridge.wire import CRC_EXTRA, HEADER_LEN, IFLAG_SIGNED, MAX_PAYLOAD_LEN, crc_x25
 
 MSG_ID_HIL_ACTUATOR_CONTROLS = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS  # 93
 MSG_ID_HIL_SENSOR = mavlink.MAVLINK_MSG_ID_HIL_SENSOR  # 107
@@ -60,39 +50,6 @@ MSG_ID_HIL_GPS = mavlink.MAVLINK_MSG_ID_HIL_GPS  # 113
 MSG_ID_HIL_STATE_QUATERNION = mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION  # 115
 
 STANDARD_GRAVITY_M_S2 = 9.80665  # mG <-> m/s² (PX4 CONSTANTS_ONE_G)
-
-# crc_extra of every message of the dialect, as one byte ready to append.
-CRC_EXTRA: dict[int, bytes] = {
-    msgid: bytes((cls.crc_extra,)) for msgid, cls in mavlink.mavlink_map.items()
-}
-# Full (untruncated) payload length of every message of the dialect.
-PAYLOAD_LEN: dict[int, int] = {
-    msgid: cls.unpacker.size for msgid, cls in mavlink.mavlink_map.items()
-}
-
-
-def _crc_table() -> tuple[int, ...]:
-    table = []
-    for byte in range(256):
-        crc = byte
-        for _ in range(8):
-            crc = (crc >> 1) ^ 0x8408 if crc & 1 else crc >> 1
-        table.append(crc)
-    return tuple(table)
-
-
-_TABLE = _crc_table()
-
-
-def crc_x25_python(data: bytes, crc: int = 0xFFFF) -> int:
-    """CRC-16/MCRF4XX of ``data`` (reflected poly 0x1021, init 0xFFFF): the MAVLink checksum."""
-    table = _TABLE
-    for b in data:
-        crc = (crc >> 8) ^ table[(crc ^ b) & 0xFF]
-    return crc
-
-
-crc_x25: Callable[..., int] = mavlink.mcrf4xx if mavlink.mcrf4xx is not None else crc_x25_python
 
 # Payload layouts, in pymavlink's wire order (checked against the dialect below).
 _SENSOR = struct.Struct("<QfffffffffffffIB")
@@ -153,21 +110,6 @@ def _fixed_or_unknown(value: float, scale: float, hi: int, unknown: int) -> int:
 
 
 # --------------------------------------------------------------------------- payloads
-
-
-def pack_sensor(r: SensorFrame) -> bytes:
-    """Untruncated HIL_SENSOR payload (65 B) of a SensorFrame."""
-    a = r.accel_B_m_s2
-    g = r.gyro_B_rad_s
-    m = r.mag_B_gauss
-    try:
-        return _SENSOR.pack(
-            r.t_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2],
-            r.abs_pressure_hPa, r.diff_pressure_hPa, r.pressure_alt_m, r.temperature_degC,
-            r.fields_updated, r.sensor_id,
-        )  # fmt: skip
-    except (struct.error, OverflowError, TypeError, IndexError) as exc:
-        raise EncodeError(f"cannot encode HIL_SENSOR from {r!r}: {exc}") from None
 
 
 def pack_actuator(r: ActuatorFrame) -> bytes:
@@ -244,21 +186,6 @@ def pack_truth(r: GroundTruthFrame) -> bytes:
         raise EncodeError(f"cannot encode HIL_STATE_QUATERNION from {r!r}: {exc}") from None
 
 
-def unpack_sensor(p: bytes) -> SensorFrame:
-    """SensorFrame of a full-length (zero-extended) HIL_SENSOR payload."""
-    t = _SENSOR.unpack_from(p)
-    return SensorFrame(
-        t[0], (t[1], t[2], t[3]), (t[4], t[5], t[6]), (t[7], t[8], t[9]),
-        t[10], t[11], t[12], t[13], t[14], t[15],
-    )  # fmt: skip
-
-
-def unpack_actuator(p: bytes) -> ActuatorFrame:
-    """ActuatorFrame (16 controls) of a full-length HIL_ACTUATOR_CONTROLS payload."""
-    t = _ACTUATOR.unpack_from(p)
-    return ActuatorFrame(t[0], t[2:18], t[18], t[1])
-
-
 def unpack_gps(p: bytes) -> GpsFrame:
     """GpsFrame of a full-length HIL_GPS payload (65535 = unknown becomes NaN / None)."""
     t, lat, lon, alt, eph, epv, vel, vn, ve, vd, cog, fix, sats, gid, yaw = _GPS.unpack_from(p)
@@ -298,11 +225,6 @@ def _truth_record(t: tuple) -> GroundTruthFrame:
         t[14] * 0.01,  # ind_airspeed_m_s
         t[15] * 0.01,  # true_airspeed_m_s
     ))  # fmt: skip
-
-
-def unpack_truth(p: bytes) -> GroundTruthFrame:
-    """GroundTruthFrame of a full-length HIL_STATE_QUATERNION payload."""
-    return _truth_record(_TRUTH.unpack_from(p))
 
 
 # --------------------------------------------------------------------------- validity
@@ -350,30 +272,10 @@ def invalid_reason(record: Any) -> str | None:
 # --------------------------------------------------------------------------- frames
 
 
-def frame_msgid(frame: bytes) -> int:
-    """Message id of a MAVLink 2 frame."""
-    return frame[7] | frame[8] << 8 | frame[9] << 16
-
-
 def _payload(frame: bytes, size: int) -> bytes:
     n = frame[1]
     p = frame[HEADER_LEN : HEADER_LEN + n]
     return p + _ZEROS[: size - n] if n < size else p
-
-
-def decode_hil(frame: bytes) -> Any:
-    """The record of a HIL frame (already framed and checked), or None for another id.
-    Values are not checked (see ``invalid_reason``)."""
-    msgid = frame[7] | frame[8] << 8 | frame[9] << 16
-    if msgid == MSG_ID_HIL_ACTUATOR_CONTROLS:
-        return unpack_actuator(_payload(frame, _ACTUATOR_LEN))
-    if msgid == MSG_ID_HIL_SENSOR:
-        return unpack_sensor(_payload(frame, _SENSOR_LEN))
-    if msgid == MSG_ID_HIL_STATE_QUATERNION:
-        return unpack_truth(_payload(frame, _TRUTH_LEN))
-    if msgid == MSG_ID_HIL_GPS:
-        return unpack_gps(_payload(frame, _GPS_LEN))
-    return None
 
 
 # Fast decoders of the link's receive path: frame -> record, or INVALID when a used value
@@ -499,8 +401,8 @@ class Encoder:
                 r.abs_pressure_hPa, r.diff_pressure_hPa, r.pressure_alt_m, r.temperature_degC,
                 r.fields_updated, r.sensor_id,
             )  # fmt: skip
-        except (struct.error, OverflowError, TypeError, IndexError):
-            p = pack_sensor(r)  # raises EncodeError naming the record
+        except (struct.error, OverflowError, TypeError, IndexError) as exc:
+            raise EncodeError(f"cannot encode HIL_SENSOR from {r!r}: {exc}") from None
         return self.frame(MSG_ID_HIL_SENSOR, _X_SENSOR, p)
 
     def actuator(self, r: ActuatorFrame) -> bytes:

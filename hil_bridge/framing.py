@@ -25,10 +25,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from hil_bridge.codec import CRC_EXTRA, IFLAG_SIGNED, MAGIC_V2, SIGNATURE_LEN, crc_x25
-
-_crc = crc_x25
-_extras = CRC_EXTRA
+from hil_bridge.wire import (
+    FRAME_BAD_FLAGS,
+    FRAME_UNKNOWN_MSGID,
+    MAGIC_V2,
+    frame_check,
+)
 
 
 class FrameParser:
@@ -61,49 +63,34 @@ class FrameParser:
             # Fast path: exactly one complete, valid frame (one MAVLink frame per datagram).
             n = len(data)
             if n >= 12 and data[0] == MAGIC_V2:
-                flags = data[2]
-                ln = data[1]
-                total = ln + 12 + (SIGNATURE_LEN if flags & IFLAG_SIGNED else 0)
-                if total == n and not flags & ~IFLAG_SIGNED:
-                    extra = _extras.get(data[7] | data[8] << 8 | data[9] << 16)
-                    if extra is not None and _crc(data[1 : ln + 10] + extra) == (
-                        data[ln + 10] | data[ln + 11] << 8
-                    ):
-                        return [data if type(data) is bytes else bytes(data)]
-                elif total < n:
-                    return self._feed_frames(data, end_of_message)
+                total = frame_check(data, 0, n)
+                if total == n:
+                    return [data if type(data) is bytes else bytes(data)]
+                if total > 0:
+                    return self._feed_frames(data, total, end_of_message)
         buf += data
         return self._scan(end_of_message)
 
-    def _feed_frames(self, data: bytes, end_of_message: bool) -> list[bytes]:
-        """Nothing buffered and several frames in ``data`` (one tick's datagram): the whole
-        valid frames it starts with, back to back, are exactly what the scan would return
-        first; only what follows them (garbage, a partial frame) goes to the scan."""
+    def _feed_frames(self, data: bytes, first: int, end_of_message: bool) -> list[bytes]:
+        """Nothing buffered and several frames in ``data`` (one tick's datagram), the first
+        ``first`` bytes long: the whole valid frames it starts with, back to back, are
+        exactly what the scan would return first; only what follows them (garbage, a
+        partial frame) goes to the scan."""
         if type(data) is not bytes:
             data = bytes(data)
         n = len(data)
-        out: list[bytes] = []
-        i = 0
+        out = [data[:first]]
+        i = first
         while n - i >= 12 and data[i] == MAGIC_V2:
-            flags = data[i + 2]
-            if flags & ~IFLAG_SIGNED:
+            total = frame_check(data, i, n)
+            if total <= 0:
                 break
-            ln = data[i + 1]
-            end = i + ln + 12 + (SIGNATURE_LEN if flags & IFLAG_SIGNED else 0)
-            if end > n:
-                break
-            extra = _extras.get(data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16)
-            if extra is None or _crc(data[i + 1 : i + ln + 10] + extra) != (
-                data[i + ln + 10] | data[i + ln + 11] << 8
-            ):
-                break
-            out.append(data[i:end])
-            i = end
+            out.append(data[i : i + total])
+            i += total
         if i == n:
             return out
         self._buf += data[i:]
-        rest = self._scan(end_of_message)
-        return out + rest if out else rest
+        return out + self._scan(end_of_message)
 
     def _scan(self, end_of_message: bool) -> list[bytes]:
         buf = self._buf
@@ -120,67 +107,37 @@ class FrameParser:
             if j > i:
                 c.bytes_skipped += j - i
                 i = j
-            status, total = self._check(buf, j, n)
-            if status == 0:  # a valid frame
+            total = frame_check(buf, j, n)
+            if total > 0:  # a valid frame
                 out.append(bytes(buf[j : j + total]))
                 i = j + total
                 continue
-            if status == 1:  # incomplete
+            if total == 0:  # incomplete
                 if end_of_message or self._valid_frame_after(buf, j + 1, n):
                     c.truncated_frames += 1
                     c.bytes_skipped += 1
                     i = j + 1
                     continue
                 break  # wait for more bytes
-            # rejected candidate: counted in _check; resume right after its magic byte
+            # a rejected candidate: count why, resume right after its magic byte
+            if total == FRAME_BAD_FLAGS:
+                c.bad_flags += 1
+            elif total == FRAME_UNKNOWN_MSGID:
+                c.unknown_msgid += 1
+            else:
+                c.crc_errors += 1
             c.bytes_skipped += 1
             i = j + 1
         if i:
             del buf[:i]
         return out
 
-    def _check(self, buf: bytearray, j: int, n: int) -> tuple[int, int]:
-        """(0, total) valid frame at j; (1, 0) incomplete; (2, 0) rejected (counted)."""
-        if n - j < 10:
-            if n - j >= 3 and buf[j + 2] & ~IFLAG_SIGNED:
-                self.counters.bad_flags += 1
-                return 2, 0
-            return 1, 0
-        flags = buf[j + 2]
-        if flags & ~IFLAG_SIGNED:
-            self.counters.bad_flags += 1
-            return 2, 0
-        extra = _extras.get(buf[j + 7] | buf[j + 8] << 8 | buf[j + 9] << 16)
-        if extra is None:
-            self.counters.unknown_msgid += 1
-            return 2, 0
-        ln = buf[j + 1]
-        total = ln + 12 + (SIGNATURE_LEN if flags & IFLAG_SIGNED else 0)
-        if n - j < total:
-            return 1, 0
-        if _crc(bytes(buf[j + 1 : j + ln + 10]) + extra) != (
-            buf[j + ln + 10] | buf[j + ln + 11] << 8
-        ):
-            self.counters.crc_errors += 1
-            return 2, 0
-        return 0, total
-
     @staticmethod
     def _valid_frame_after(buf: bytearray, start: int, n: int) -> bool:
         """Is there a complete frame with a good checksum at or after ``start``?"""
         j = buf.find(MAGIC_V2, start)
         while 0 <= j <= n - 12:
-            flags = buf[j + 2]
-            if not flags & ~IFLAG_SIGNED:
-                extra = _extras.get(buf[j + 7] | buf[j + 8] << 8 | buf[j + 9] << 16)
-                ln = buf[j + 1]
-                total = ln + 12 + (SIGNATURE_LEN if flags & IFLAG_SIGNED else 0)
-                if (
-                    extra is not None
-                    and n - j >= total
-                    and _crc(bytes(buf[j + 1 : j + ln + 10]) + extra)
-                    == (buf[j + ln + 10] | buf[j + ln + 11] << 8)
-                ):
-                    return True
+            if frame_check(buf, j, n) > 0:
+                return True
             j = buf.find(MAGIC_V2, j + 1)
         return False

@@ -21,24 +21,20 @@ link goes up, so the lockstep ends can reset too.
 from __future__ import annotations
 
 import os
-import struct
 from collections.abc import Iterable
 from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from hil_bridge.codec import CRC_EXTRA, FAST_DECODERS, IFLAG_SIGNED, INVALID, Encoder, crc_x25
+from hil_bridge.codec import FAST_DECODERS, INVALID, Encoder
 from hil_bridge.counters import LinkCounters
 from hil_bridge.framing import FrameParser
 from hil_bridge.signing import Signer, SigningConfig, SigningState, Verifier
 from hil_bridge.tlog import TlogWriter
+from hil_bridge.wire import IFLAG_SIGNED, MAGIC_V2, frame_check
 
 _FAST = FAST_DECODERS
-_FASTX = {i: (CRC_EXTRA[i], FAST_DECODERS[i]) for i in FAST_DECODERS}  # id (< 65536) -> spec
-_HDR10 = struct.Struct("<BBBBBBBHB")
-_U16 = struct.Struct("<H")
 _INVALID = INVALID
-_crc = crc_x25
 _MISSING_MAX = 4096  # lost sequence numbers remembered, so that a late frame is not a loss
 HELLO_MSG_IDS = frozenset({
     mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS,
@@ -134,22 +130,16 @@ class MavLink:
         may become a server's peer."""
         n, i = len(data), 0
         while i + 12 <= n:
-            if data[i] != 0xFD:
+            if data[i] != MAGIC_V2:
                 i = data.find(b"\xfd", i + 1)
                 if i < 0:
                     return False
                 continue
-            ln, flags, sysid = data[i + 1], data[i + 2], data[i + 5]
-            mid = data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16
-            end = i + 12 + ln
-            extra = CRC_EXTRA.get(mid)
             if (
-                end <= n
-                and extra is not None
-                and mid in HELLO_MSG_IDS
-                and _crc(data[i + 1 : end - 2] + extra) == _U16.unpack_from(data, end - 2)[0]
-                and (self.peer_system_id is None or sysid == self.peer_system_id)
-                and (self._accept_unsigned or flags & IFLAG_SIGNED)
+                frame_check(data, i, n) > 0
+                and data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16 in HELLO_MSG_IDS
+                and (self.peer_system_id is None or data[i + 5] == self.peer_system_id)
+                and (self._accept_unsigned or data[i + 2] & IFLAG_SIGNED)
             ):
                 return True
             i += 1
@@ -223,34 +213,34 @@ class MavLink:
         n = len(data)
         c.bytes_in += n
         # Fast path: one whole unsigned HIL frame and nothing buffered (the lockstep case).
-        if n >= 12 and self._unsigned_fast and not self._pbuf:
-            magic, ln, flags, _, seq, sysid, compid, mid, mid_hi = _HDR10.unpack_from(data)
-            if magic == 0xFD and flags == 0 and ln + 12 == n and not mid_hi:
-                spec = _FASTX.get(mid)
-                if (
-                    spec is not None
-                    and _crc(data[1 : n - 2] + spec[0]) == _U16.unpack_from(data, n - 2)[0]
-                ):
-                    if self._tlog is not None:
-                        self._tlog.write(data)
-                    peer = self.peer_system_id
-                    if peer is None:
-                        self.peer_system_id = sysid
-                    elif sysid != peer:
-                        c.foreign_sysid += 1
-                        return []
-                    key = sysid << 8 | compid
-                    last = self._seq.get(key)
-                    if last is None or seq == (last + 1) & 0xFF:
-                        self._seq[key] = seq
-                    else:
-                        self._seq_jump(key, seq, last)
-                    c.frames_in += 1
-                    item = spec[1](data)
-                    if item is _INVALID:
-                        c.invalid_values += 1
-                        return []
-                    return [item]
+        if (
+            n >= 12 and self._unsigned_fast and not self._pbuf and data[0] == MAGIC_V2
+            and frame_check(data, 0, n) == n
+        ):
+            dec = _FAST.get(data[7] | data[8] << 8 | data[9] << 16)
+            if dec is not None:
+                if self._tlog is not None:
+                    self._tlog.write(data)
+                sysid = data[5]
+                peer = self.peer_system_id
+                if peer is None:
+                    self.peer_system_id = sysid
+                elif sysid != peer:
+                    c.foreign_sysid += 1
+                    return []
+                key = sysid << 8 | data[6]
+                last = self._seq.get(key)
+                seq = data[4]
+                if last is None or seq == (last + 1) & 0xFF:
+                    self._seq[key] = seq
+                else:
+                    self._seq_jump(key, seq, last)
+                c.frames_in += 1
+                item = dec(data)
+                if item is _INVALID:
+                    c.invalid_values += 1
+                    return []
+                return [item]
         frames = self._parser.feed(data, self._datagram)
         if not frames:
             return []

@@ -175,6 +175,17 @@ class SimulatorEnd:
         t = self.t_us
         return t is not None and (a.t_us >= t if self._lenient else a.t_us == t)
 
+    def _accept(self, a: ActuatorFrame) -> ActuatorFrame:
+        """Take ``a`` as the current tick's reply: its round trip, the count, the command
+        held from now on."""
+        rtt = self.rtt_ns = _perf_ns() - self._sent_ns
+        c = self._c
+        c.latency.record_ns(rtt)
+        c.replies += 1
+        self._answered = True
+        self.last_command = a
+        return a
+
     def _sort(self, items: list[Any], boot: bool) -> ActuatorFrame | None:
         """Route received items; return the first reply that answers (rest kept for later)."""
         c = self._c
@@ -182,14 +193,9 @@ class SimulatorEnd:
             kind = type(item)
             if kind is ActuatorFrame:
                 if boot or (not self._answered and self._answers(item)):
-                    rtt = self.rtt_ns = _perf_ns() - self._sent_ns
-                    c.latency.record_ns(rtt)
-                    c.replies += 1
-                    self._answered = True
-                    self.last_command = item
                     if k + 1 < len(items):
                         self._backlog.extend(items[k + 1 :])
-                    return item
+                    return self._accept(item)
                 if self._answered and self._answers(item):
                     c.duplicate_replies += 1
                 else:
@@ -212,16 +218,8 @@ class SimulatorEnd:
         items = self._take(timeout_s) if self._backlog else link.recv(timeout_s)
         if len(items) == 1 and not self._answered:  # the lockstep case: one reply
             a = items[0]
-            if type(a) is ActuatorFrame:
-                t = self.t_us
-                if a.t_us == t or (self._lenient and t is not None and a.t_us >= t):
-                    c = self._c
-                    rtt = self.rtt_ns = _perf_ns() - self._sent_ns
-                    c.latency.record_ns(rtt)
-                    c.replies += 1
-                    self._answered = True
-                    self.last_command = a
-                    return a
+            if type(a) is ActuatorFrame and self._answers(a):
+                return self._accept(a)
         end = start + int(timeout_s * 1e9) if timeout_s > 0 else 0
         wait = timeout_s
         spins = 0

@@ -4,9 +4,8 @@ The server binds (127.0.0.1 by default) and serves the first address that sends 
 datagram (that ``accept_peer`` approves, when set), as PX4's simulator_mavlink does with its
 ``_srcaddr``; then it ``connect()``s to it, so the kernel drops every other address's
 datagrams before they reach the flight (counted as ``foreign_peer`` through a second socket
-on the port), and nobody can take over a running link. ``release_peer()`` (or
-``peer_timeout_s``: silence after which another address may take over) frees it. Sends
-before a peer is known are counted in ``dropped``.
+on the port), and nobody can take over a running link before ``peer_timeout_s`` of silence.
+Sends before a peer is known are counted in ``dropped``.
 
 The client ``connect``s its socket to the server, so the kernel only delivers the server's
 datagrams; an ICMP "port unreachable" (server not up yet) is not an error, just no data.
@@ -124,11 +123,6 @@ class UdpServerTransport(_UdpTransport):
     @foreign_peer.setter
     def foreign_peer(self, value: int) -> None:
         self._foreign = value
-
-    def release_peer(self) -> None:
-        """Forget the peer: the next address that sends (and is accepted) becomes the peer."""
-        self._peer_down()
-        self._heard_wall_ns = 0
 
     def _open_door(self) -> None:
         host, port = self.local_address[:2]

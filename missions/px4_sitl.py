@@ -1,7 +1,7 @@
 """A real PX4 SITL process (``px4_sitl_default``): find the build, claim a free instance,
 start it in a fresh working folder, stop it by PID, find its ULog.
 
-    build = px4_build_from_env()              # PX4_SITL_BUILD, or None
+    build = Px4Build.at(os.environ["PX4_SITL_BUILD"])  # bin/px4 and etc/ checked
     with Px4Sitl(build, workdir) as px4:      # instance N claimed, PX4 started
         px4.sim_port, px4.api_port            # TCP 4560+N (our plant listens), UDP 14540+N
         ...                                   # (MAVSDK listens: udpin://127.0.0.1:14540+N)
@@ -63,13 +63,6 @@ class Px4Build:
         if not (build.etc / "init.d-posix" / "rcS").is_file():
             raise Px4Error(f"PX4 build {root}: no etc/init.d-posix/rcS")
         return build
-
-
-def px4_build_from_env() -> Px4Build | None:
-    """The build named by ``PX4_SITL_BUILD`` (None when unset; ``Px4Error`` when it is set
-    but not a build)."""
-    path = os.environ.get(ENV_BUILD)
-    return Px4Build.at(path) if path else None
 
 
 def px4_skip_reason() -> str | None:

@@ -50,7 +50,6 @@ from controller.vehicle.ground_link_offboard import Offboard, decode_setpoint
 from controller.vehicle.ground_link_params import ParamProtocol
 from controller.vehicle.ground_link_status import StateAnnouncer
 from hil_bridge import MavLink, open_transport
-from hil_bridge.codec import CRC_EXTRA, HEADER_LEN
 
 log = logging.getLogger(__name__)
 
@@ -117,28 +116,6 @@ _LINK_FIELDS = (
 _OWN_FIELDS = tuple(
     f.name for f in fields(GroundLinkCounters) if f.name not in _LINK_FIELDS + ("ground_peers",)
 )
-
-
-# Messages with a field named ``id`` (STATUSTEXT's chunk id, HIGHRES_IMU's sensor id): the
-# field hides the message id that ``hil_bridge`` codec's ``Encoder.message`` reads as
-# ``msg.id``, so it would frame them as message 0. They are framed here with the message
-# id from ``get_msgId()`` through the link's own encoder (its seq and signing), until fixed.
-_ID_FIELD_MSGS = frozenset(
-    cls.id for cls in vars(mav).values()
-    if isinstance(cls, type) and issubclass(cls, mav.MAVLink_message)
-    and "id" in getattr(cls, "fieldnames", ())
-)
-_PACKER = mav.MAVLink(None, 1, 1)  # pymavlink's payload packer (its header is discarded)
-
-
-def _send(link: MavLink, msg) -> None:
-    msgid = msg.get_msgId()
-    if msgid not in _ID_FIELD_MSGS:
-        link.send(msg)
-        return
-    packed = msg.pack(_PACKER)
-    payload = packed[HEADER_LEN : HEADER_LEN + packed[1]]
-    link.send_frame(link.encoder.frame(msgid, CRC_EXTRA[msgid], payload))
 
 
 def _tlog_path(path: str | None, i: int) -> str | None:
@@ -615,11 +592,11 @@ class GroundLink:
         self._mission_dirty = True
 
     def send_to(self, link: int, msg) -> None:
-        _send(self._links[link], msg)
+        self._links[link].send(msg)
 
     def broadcast(self, msg) -> None:
         for link in self._links:
-            _send(link, msg)
+            link.send(msg)
 
     def warn(self, text: str, cause: str | None = None) -> None:
         """STATUSTEXT (WARNING) of an internal message, cut to the longest text allowed.

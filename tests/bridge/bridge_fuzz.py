@@ -16,10 +16,12 @@ import random
 import struct
 from dataclasses import dataclass, field
 
+from bridge_helpers import decode
 from pymavlink.dialects.v20 import common as mavlink
 
-from hil_bridge.codec import CRC_EXTRA, Encoder, crc_x25, decode_hil
+from hil_bridge.codec import Encoder
 from hil_bridge.records import ActuatorFrame, GpsFrame, GroundTruthFrame, SensorFrame
+from hil_bridge.wire import CRC_EXTRA, crc_x25
 
 KINDS = ("random", "bitflip", "truncate", "badcrc", "unknown_id", "wrong_len", "bad_flags", "nan")
 
@@ -60,7 +62,7 @@ def _rand_valid(rng: random.Random, enc: Encoder, t: int) -> Item:
             (0.2, 0.0, 0.4), 1013.0, 0.0, 10.0, 20.0, rng.choice([0x3F, 0x1FFF]), 0,
         )  # fmt: skip
         frame = enc.sensor(rec)
-        return Item(frame, "valid", decode_hil(frame))
+        return Item(frame, "valid", decode(frame))
     if r < 0.75:
         rec = ActuatorFrame(t, tuple(rng.random() for _ in range(4)) + (0.0,) * 12, 129, 1)
     elif r < 0.85:
@@ -73,7 +75,7 @@ def _rand_valid(rng: random.Random, enc: Encoder, t: int) -> Item:
         frame = enc.encode(hb)
         return Item(frame, "valid", ("HEARTBEAT", hb.base_mode, hb.custom_mode))
     frame = enc.encode(rec)
-    return Item(frame, "valid", decode_hil(frame))
+    return Item(frame, "valid", decode(frame))
 
 
 def _template(rng: random.Random, enc: Encoder, t: int) -> bytes:

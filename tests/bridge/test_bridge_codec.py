@@ -12,11 +12,11 @@ import random
 import struct
 
 import pytest
-from bridge_helpers import actuator, gps, sensor, truth
+from bridge_helpers import actuator, decode, gps, sensor, truth
 from pymavlink.dialects.v20 import common as mavlink
 
-from hil_bridge import codec
-from hil_bridge.codec import EncodeError, Encoder, decode_hil, invalid_reason
+from hil_bridge import wire
+from hil_bridge.codec import EncodeError, Encoder, invalid_reason
 from hil_bridge.records import ActuatorFrame, GpsFrame, GroundTruthFrame, SensorFrame
 from hil_bridge.signing import Signer, SigningState
 
@@ -100,7 +100,7 @@ def test_pymavlink_frames_decode_to_the_same_sensor_values():
         r = _rand_sensor(rng, rng.getrandbits(63))
         frame = _pm_pack(_pm_sensor(r), k % 256, 1, 200)
         # WHEN decoded by the fast codec
-        d = decode_hil(frame)
+        d = decode(frame)
         # THEN every field equals the float32-rounded original
         assert d.t_us == r.t_us and d.fields_updated == r.fields_updated
         assert d.sensor_id == r.sensor_id
@@ -131,7 +131,7 @@ def test_records_round_trip_through_the_codec():
     enc = Encoder(1, 200)
     s, a, g, t = sensor(7000), actuator(7000), gps(7000), truth(7000)
     frames = (enc.sensor(s), enc.actuator(a), enc.gps(g), enc.truth(t))
-    ds, da, dg, dt = (decode_hil(f) for f in frames)
+    ds, da, dg, dt = (decode(f) for f in frames)
     # THEN float32 rounding and the fixed-point steps are the only differences
     assert ds.t_us == s.t_us and ds.fields_updated == s.fields_updated
     assert ds.accel_B_m_s2 == tuple(f32(x) for x in s.accel_B_m_s2)
@@ -155,7 +155,7 @@ def test_gps_unknown_values_use_the_mavlink_sentinels():
     msg = mavlink.MAVLink(None).decode(bytearray(Encoder(1, 200).gps(g)))
     # THEN 65535 marks unknown and north is yaw 36000 (0 means no yaw)
     assert (msg.cog, msg.eph, msg.epv, msg.vel, msg.yaw) == (65535, 65535, 65535, 65535, 36000)
-    back = decode_hil(Encoder(1, 200).gps(g))
+    back = decode(Encoder(1, 200).gps(g))
     assert back.cog_deg is None and back.yaw_deg == 0.0 and math.isnan(back.eph_m)
 
 
@@ -184,7 +184,7 @@ def test_bad_records_raise_errors_naming_the_message():
 
 def test_short_controls_are_followed_by_unused_zero_channels():
     # GIVEN four motor commands only
-    d = decode_hil(Encoder(1, 1).actuator(actuator(controls=(0.5, 0.5, 0.25, 0.25))))
+    d = decode(Encoder(1, 1).actuator(actuator(controls=(0.5, 0.5, 0.25, 0.25))))
     # THEN the frame carries 16 channels, 4..15 zero
     assert d.controls == (0.5, 0.5, 0.25, 0.25) + (0.0,) * 12
 
@@ -194,7 +194,7 @@ def test_disarmed_all_zero_actuator_frame_is_truncated_to_one_byte():
     frame = Encoder(1, 1).actuator(ActuatorFrame(0, (0.0,) * 16, 0, 0))
     # THEN the payload is one zero byte (MAVLink 2 keeps at least one) and decodes to zeros
     assert frame[1] == 1 and len(frame) == 13
-    assert decode_hil(frame) == ActuatorFrame(0, (0.0,) * 16, 0, 0)
+    assert decode(frame) == ActuatorFrame(0, (0.0,) * 16, 0, 0)
 
 
 def test_non_hil_messages_are_framed_from_pymavlink_payloads():
@@ -218,7 +218,7 @@ def test_pymavlink_messages_with_an_id_field_keep_their_message_id():
     enc = Encoder(1, 200)
     # WHEN framed THEN the frames carry ids 107 and 253, as pymavlink's own
     f1, f2 = enc.encode(sensor_msg), enc.encode(text)
-    assert codec.frame_msgid(f1) == 107 and codec.frame_msgid(f2) == 253
+    assert wire.frame_msgid(f1) == 107 and wire.frame_msgid(f2) == 253
     assert f1 == _pm_pack(_pm_sensor(sensor(77, sensor_id=1)), 0, 1, 200)
     assert mavlink.MAVLink(None).decode(bytearray(f2)).text == "hello"
 
@@ -269,9 +269,9 @@ def test_invalid_reason_checks_only_updated_sensor_fields():
 
 def test_codec_layouts_come_from_the_dialect():
     # GIVEN the dialect's crc_extra and sizes THEN the codec uses the same
-    assert codec.CRC_EXTRA[107] == bytes((mavlink.MAVLink_hil_sensor_message.crc_extra,))
-    assert codec.PAYLOAD_LEN[93] == 81 and codec.PAYLOAD_LEN[107] == 65
-    assert codec.crc_x25_python(b"123456789") == 0x6F91  # CRC-16/MCRF4XX check value
-    assert codec.crc_x25(b"123456789") == 0x6F91
-    assert isinstance(decode_hil(Encoder(1, 1).gps(gps())), GpsFrame)
-    assert isinstance(decode_hil(Encoder(1, 1).truth(truth())), GroundTruthFrame)
+    assert wire.CRC_EXTRA[107] == bytes((mavlink.MAVLink_hil_sensor_message.crc_extra,))
+    assert wire.PAYLOAD_LEN[93] == 81 and wire.PAYLOAD_LEN[107] == 65
+    assert wire.crc_x25_python(b"123456789") == 0x6F91  # CRC-16/MCRF4XX check value
+    assert wire.crc_x25(b"123456789") == 0x6F91
+    assert isinstance(decode(Encoder(1, 1).gps(gps())), GpsFrame)
+    assert isinstance(decode(Encoder(1, 1).truth(truth())), GroundTruthFrame)

@@ -11,10 +11,10 @@ import socket
 import time
 
 import pytest
-from bridge_helpers import actuator, gps, recv_until, sensor, truth
+from bridge_helpers import actuator, decode, gps, recv_until, sensor, truth
 
 from hil_bridge import MavLink, memory_pair, open_transport, parse_url, pty_pair
-from hil_bridge.codec import Encoder, decode_hil
+from hil_bridge.codec import Encoder
 from hil_bridge.records import ActuatorFrame, GpsFrame, GroundTruthFrame, SensorFrame
 from hil_bridge.transport import ACCEPTED_FORMS
 
@@ -27,7 +27,7 @@ def _round_trip(sim: MavLink, veh: MavLink) -> None:
     assert sim.send_many((g, t, s))
     got = recv_until(veh, 3)
     assert [type(x) for x in got] == [GpsFrame, GroundTruthFrame, SensorFrame]
-    assert got[2] == decode_hil(Encoder(1, 200).sensor(s))  # the record, float32-rounded
+    assert got[2] == decode(Encoder(1, 200).sensor(s))  # the record, float32-rounded
     assert got[0].lat_deg == pytest.approx(g.lat_deg, abs=1e-7)
     assert got[1].q_NB == pytest.approx(t.q_NB, rel=1e-7)
     a = actuator(1000)
