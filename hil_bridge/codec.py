@@ -41,6 +41,9 @@ from hil_bridge.records import (
     GpsFrame,
     GroundTruthFrame,
     SensorFrame,
+    new_actuator_frame,
+    new_ground_truth_frame,
+    new_sensor_frame,
 )
 from hil_bridge.wire import CRC_EXTRA, HEADER_LEN, IFLAG_SIGNED, MAX_PAYLOAD_LEN, crc_x25
 
@@ -81,7 +84,6 @@ _X_ACTUATOR = CRC_EXTRA[MSG_ID_HIL_ACTUATOR_CONTROLS]
 _X_GPS = CRC_EXTRA[MSG_ID_HIL_GPS]
 _X_TRUTH = CRC_EXTRA[MSG_ID_HIL_STATE_QUATERNION]
 _PAD_CONTROLS = (0.0,) * N_CONTROLS
-_new = tuple.__new__
 
 
 class EncodeError(ValueError):
@@ -213,7 +215,7 @@ _MG_TO_M_S2 = STANDARD_GRAVITY_M_S2 * 1e-3
 def _truth_record(t: tuple) -> GroundTruthFrame:
     """GroundTruthFrame of the unpacked HIL_STATE_QUATERNION fields (wire order)."""
     g = _MG_TO_M_S2
-    return _new(GroundTruthFrame, (
+    return new_ground_truth_frame((
         t[0],  # t_us
         (t[1], t[2], t[3], t[4]),  # q_NB
         (t[5], t[6], t[7]),  # omega_B_rad_s
@@ -280,8 +282,7 @@ def _payload(frame: bytes, size: int) -> bytes:
 
 # Fast decoders of the link's receive path: frame -> record, or INVALID when a used value
 # is NaN/inf (the same rule as ``invalid_reason``, checked on the unpacked tuple first).
-# Records are built with ``tuple.__new__`` (all fields given, in order): the same NamedTuple
-# without the Python-level ``__new__`` call, a third of the cost.
+# Records are built with the factories of ``hil_bridge.records.record_factory``.
 INVALID = object()
 
 
@@ -293,7 +294,7 @@ def _fast_sensor(frame: bytes) -> Any:
         t = _SENSOR.unpack(frame[HEADER_LEN : HEADER_LEN + n] + _ZEROS[: _SENSOR_LEN - n])
     s = t[1] + t[2] + t[3] + t[4] + t[5] + t[6] + t[7] + t[8] + t[9] + t[10] + t[11] + t[12]
     s += t[13]
-    r = _new(SensorFrame, (
+    r = new_sensor_frame((
         t[0], (t[1], t[2], t[3]), (t[4], t[5], t[6]), (t[7], t[8], t[9]),
         t[10], t[11], t[12], t[13], t[14], t[15],
     ))  # fmt: skip
@@ -311,7 +312,7 @@ def _fast_actuator(frame: bytes) -> Any:
     s = t[2] + t[3] + t[4] + t[5]
     if s - s != 0.0:
         return INVALID
-    return _new(ActuatorFrame, (t[0], t[2:18], t[18], t[1]))
+    return new_actuator_frame((t[0], t[2:18], t[18], t[1]))
 
 
 def _fast_truth(frame: bytes) -> Any:

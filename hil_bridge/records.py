@@ -7,11 +7,27 @@ rotating body -> NED, SI units except where MAVLink fixes another (gauss, hPa).
 
 Records on the 1 kHz path are ``NamedTuple``: immutable, typed, and about six times cheaper to
 build than a frozen dataclass (0.3 µs against 1.7 µs, measured here), which matters at 1 kHz.
+The hot path builds them with the factories of ``record_factory`` (``new_sensor_frame``,
+...), half the cost again; that trick lives here only.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Callable
+from types import MethodType
+from typing import NamedTuple, TypeVar
+
+R = TypeVar("R", bound=tuple)
+
+
+def record_factory(cls: type[R]) -> Callable[[tuple], R]:
+    """The factory ``f(fields) -> cls`` of a NamedTuple from one tuple of all its fields, in
+    order: ``tuple.__new__`` bound to ``cls``, which skips the NamedTuple's Python-level
+    ``__new__`` (defaults, keyword handling): about half the cost of ``cls(...)``, as cheap
+    as ``tuple.__new__(cls, fields)`` written in place. The tuple's length is not checked
+    here: tests/test_record_factories.py checks that every call site gives exactly the
+    fields."""
+    return MethodType(tuple.__new__, cls)
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -135,3 +151,9 @@ class GroundTruthFrame(NamedTuple):
     accel_B_m_s2: Vec3
     ind_airspeed_m_s: float = 0.0
     true_airspeed_m_s: float = 0.0
+
+
+# The hot path's factories of the link records (see ``record_factory``).
+new_sensor_frame: Callable[[tuple], SensorFrame] = record_factory(SensorFrame)
+new_actuator_frame: Callable[[tuple], ActuatorFrame] = record_factory(ActuatorFrame)
+new_ground_truth_frame: Callable[[tuple], GroundTruthFrame] = record_factory(GroundTruthFrame)

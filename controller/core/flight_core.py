@@ -63,6 +63,7 @@ from hil_bridge.records import (
     MODE_FLAG_SAFETY_ARMED,
     N_CONTROLS,
     ActuatorFrame,
+    new_actuator_frame,
 )
 
 _ZEROS16 = (0.0,) * N_CONTROLS
@@ -610,8 +611,7 @@ class FlightCore:
         self._log = self._row(t, mission_t, cmd_q, cmd_w, q_r, u, tau_b, tau_c, res, ach)
         controls = u + _ZEROS12
         mode = MODE_FLAG_CUSTOM_MODE_ENABLED | MODE_FLAG_SAFETY_ARMED
-        # tuple.__new__: the same NamedTuple without its Python-level __new__ (half the cost)
-        return tuple.__new__(ActuatorFrame, (t, controls, mode, ACTUATOR_FLAG_LOCKSTEP))
+        return new_actuator_frame((t, controls, mode, ACTUATOR_FLAG_LOCKSTEP))
 
     # -- logs ----------------------------------------------------------------------------
     def _row(self, t, mission_t, cmd_q, cmd_w, q_r, u, tau_b, tau_c, res, ach) -> tuple:

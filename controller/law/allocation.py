@@ -24,6 +24,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controller.law.params import DesignParams, RotorGeometry
+from hil_bridge.records import record_factory
 
 SAT_ROLL_PITCH = 1  # roll/pitch torque scaled down
 SAT_THRUST = 2  # collective thrust clipped
@@ -45,6 +46,9 @@ class AllocationResult(NamedTuple):
     tau_N_m: tuple[float, float, float]
     thrust_total_N: float
     saturation: int
+
+
+_new_allocation = record_factory(AllocationResult)  # every tick
 
 
 def mixer_matrix(geometry: RotorGeometry, moment_coefficient_m: float) -> np.ndarray:
@@ -213,9 +217,7 @@ class Allocator:
         f2 = fmin[2] if f2 < fmin[2] else fmax[2] if f2 > fmax[2] else f2
         f3 = b3 + mz[3] * tau_z
         f3 = fmin[3] if f3 < fmin[3] else fmax[3] if f3 > fmax[3] else f3
-        # tuple.__new__: the NamedTuple without its Python-level __new__ (every tick)
-        return tuple.__new__(AllocationResult, ((f0, f1, f2, f3), (tau_x, tau_y, tau_z),
-                                                thrust, sat))
+        return _new_allocation(((f0, f1, f2, f3), (tau_x, tau_y, tau_z), thrust, sat))
 
 
 class EscMap:

@@ -26,6 +26,7 @@ import math
 from typing import NamedTuple
 
 from controller.law.quat import HystereticSwitch, Quat, Vec3, log_v, positive
+from hil_bridge.records import record_factory
 
 
 class Command(NamedTuple):
@@ -34,6 +35,9 @@ class Command(NamedTuple):
     q_c: Quat
     omega_c_rad_s: Vec3
     omega_c_dot_rad_s2: Vec3
+
+
+_new_command = record_factory(Command)  # every tick
 
 
 class TrajectoryGenerator:
@@ -91,8 +95,7 @@ class TrajectoryGenerator:
         q_c = self.q_c
         wx, wy, wz = self.omega_c
         ux, uy, uz = self.acceleration(q_r, q_c, (wx, wy, wz))
-        # tuple.__new__: the NamedTuple without its Python-level __new__ (every tick)
-        cmd = tuple.__new__(Command, (q_c, (wx, wy, wz), (ux, uy, uz)))
+        cmd = _new_command((q_c, (wx, wy, wz), (ux, uy, uz)))
         # the state integrates u_c − ν_h; the feed-forward ω̇_c stays the unhedged u_c
         # (Johnson & Calise: feeding the hedged acceleration forward would close a loop of
         # one tick on ω̇_c itself through ν_h)

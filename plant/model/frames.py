@@ -25,6 +25,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from hil_bridge.records import record_factory
+
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -224,6 +226,9 @@ class BodyState(NamedTuple):
     omega_B_rad_s: Vec3
 
 
+_new_body_state = record_factory(BodyState)  # every physics step
+
+
 def body_state_from_pybullet(
     pos_W: Vec3, orn_WP_xyzw: Quat, lin_W: Vec3, ang_W: Vec3, offset: InertialOffset
 ) -> BodyState:
@@ -234,8 +239,7 @@ def body_state_from_pybullet(
         p_N = (pos_W[1], pos_W[0], -pos_W[2])
         v_N = (lin_W[1], lin_W[0], -lin_W[2])
         w_N = (ang_W[1], ang_W[0], -ang_W[2])
-        # tuple.__new__: the NamedTuple without its Python-level __new__ (every step)
-        return tuple.__new__(BodyState, (p_N, q_NB, v_N, rotate_inv(q_NB, w_N)))
+        return _new_body_state((p_N, q_NB, v_N, rotate_inv(q_NB, w_N)))
     x, y, z, w = orn_WP_xyzw
     lw, lx, ly, lz = _q_LP(offset.q_BP)
     q_WL = quat_mul((w, x, y, z), (lw, -lx, -ly, -lz))  # q_WP ⊗ q_PL

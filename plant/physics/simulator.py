@@ -40,6 +40,7 @@ from hil_bridge.records import (
     GpsFrame,
     GroundTruthFrame,
     SensorFrame,
+    new_sensor_frame,
 )
 from plant.model import frames
 from plant.model.baro import Baro
@@ -76,7 +77,6 @@ MSG_ID_HIL_GPS = 113
 MSG_ID_HIL_STATE_QUATERNION = 115
 
 _ZERO3 = (0.0, 0.0, 0.0)
-_new = tuple.__new__
 GROUND_SETTLE_S = 0.3
 
 
@@ -386,9 +386,8 @@ class Simulator:
             fields |= FIELDS_BARO
             self._next_baro = _next_due(self._next_baro, self._baro_period, t)
         pressure, p_alt, temp = self._baro
-        # tuple.__new__: the NamedTuple without its Python-level __new__ (every tick)
-        sensor = _new(SensorFrame, (t, accel, gyro, self._mag, pressure, 0.0, p_alt, temp,
-                                    fields, 0))
+        sensor = new_sensor_frame((t, accel, gyro, self._mag, pressure, 0.0, p_alt, temp,
+                                   fields, 0))
         gps = None
         if self._gps_period is not None and t >= self._next_gps:
             fix = self.gps.sample(st.p_N_m, st.v_N_m_s)
