@@ -9,7 +9,7 @@ mission upload, arming. Over ``--link serial`` the HIL link is a pseudo-terminal
 runner's baud rate (2 Mbaud: ``quadhil link budget`` asks more than 1.03 Mbaud for 1 kHz).
 
 The firmware writes its tick log (``vehicle.csv.bin``, ``hil_bridge.ticklog``'s binary
-form, the columns of ``controller.core.flight_core.VEHICLE_LOG_COLUMNS``) and, when stopped, its
+form, the columns of ``controller.core.vehicle_log.VEHICLE_LOG_COLUMNS``) and, when stopped, its
 counters of bad input and protocol traffic (``firmware_counters.json``); ``finish`` turns
 the log into ``vehicle.csv`` for the telemetry join.
 """

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.core.flight_core import CoreCounters
 from controller.core.parameters import PARAM_SPECS
 from controller.core.setup import VehicleSetup
+from controller.core.vehicle_api import CoreCounters
 from controller.law.events import AdaptationSwitch, AttitudeStep, HeightStep, RollPulses
 from controller.law.params import DesignParams
 

@@ -9,7 +9,7 @@ vehicle process's one loop thread, between ticks.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import NamedTuple, Protocol
 
 from controller.law.events import ControllerEvent
@@ -182,3 +182,24 @@ class VehicleControl(Protocol):
     def params_changed(self) -> None:
         """The parameter table changed; rebuild gains before the next tick."""
         ...
+
+
+@dataclass(slots=True)
+class CoreCounters:
+    """What the flight core counted (``firmware/law`` keeps the same ``fc_counters``).
+
+    ticks : sensor frames stepped; bad_sensor_frames : frames with a non-finite accel or gyro
+    value (the estimator skips them); truth_stale_ticks : ticks of the truth estimator flown
+    on the filter because HIL_STATE_QUATERNION was older than flight_core.TRUTH_STALE_US;
+    non_increasing_time : frames whose time_usec did not advance (refused with ValueError);
+    refused_gains : parameter changes the peer laws refused (``gain_error`` says why).
+    """
+
+    ticks: int = 0
+    bad_sensor_frames: int = 0
+    truth_stale_ticks: int = 0
+    non_increasing_time: int = 0
+    refused_gains: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -41,9 +41,10 @@ from typing import Any, TextIO
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from controller.core.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+from controller.core.flight_core import FlightCore
 from controller.core.setup import VehicleSetup
 from controller.core.vehicle_api import BatteryReading
+from controller.core.vehicle_log import VEHICLE_LOG_COLUMNS
 from controller.vehicle.ground_link_streams import local_ne_m
 from hil_bridge.link import MavLink
 from hil_bridge.lockstep import ControllerEnd

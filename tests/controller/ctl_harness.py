@@ -17,8 +17,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controller.core.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+from controller.core.flight_core import FlightCore
 from controller.core.setup import VehicleSetup
+from controller.core.vehicle_log import VEHICLE_LOG_COLUMNS
 from hil_bridge import ControllerEnd, MavLink, SimulatorEnd, memory_pair
 from plant.physics.simulator import PLANT_LOG_COLUMNS, Simulator
 

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from controller.core import flight_core as fc
-from controller.core.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+from controller.core.flight_core import FlightCore
 from controller.core.setup import VehicleSetup
 from controller.core.vehicle_api import (
     MODE_MISSION,
@@ -16,6 +16,7 @@ from controller.core.vehicle_api import (
     MODE_STABILIZED,
     OffboardSetpoint,
 )
+from controller.core.vehicle_log import VEHICLE_LOG_COLUMNS
 from controller.law import quat
 from controller.law.events import AdaptationSwitch, HeightStep, RollPulses
 from hil_bridge import records

@@ -35,7 +35,8 @@ import numpy as np
 import pytest
 
 from controller.core import c_law
-from controller.core.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+from controller.core.flight_core import FlightCore
+from controller.core.vehicle_log import VEHICLE_LOG_COLUMNS
 from missions.mission_file import load_mission
 
 pytestmark = pytest.mark.slow

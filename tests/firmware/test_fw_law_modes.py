@@ -11,9 +11,10 @@ import numpy as np
 
 from controller.bench import _stream
 from controller.core import c_law
-from controller.core.flight_core import VEHICLE_LOG_COLUMNS, FlightCore
+from controller.core.flight_core import FlightCore
 from controller.core.setup import VehicleSetup
 from controller.core.vehicle_api import MODE_HOLD, MODE_OFFBOARD, OffboardSetpoint
+from controller.core.vehicle_log import VEHICLE_LOG_COLUMNS
 from controller.law.quat import from_euler_zyx
 from missions.mission_file import load_mission
 

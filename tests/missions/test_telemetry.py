@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from controller.core.flight_core import VEHICLE_LOG_COLUMNS
+from controller.core.vehicle_log import VEHICLE_LOG_COLUMNS
 from controller.law import quat
 from hil_bridge.ticklog import TickLog, read_ticklog
 from missions.telemetry import TELEMETRY_COLUMNS, euler_zyx_deg_libm, merge_logs
