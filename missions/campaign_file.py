@@ -85,8 +85,8 @@ def flyable_laws() -> dict[str, tuple[str, bool]]:
     """The laws a campaign can fly: ``quadhil evaluate``'s registry, label -> ([controller]
     law, adaptive), those the in-memory flight core runs (a law that needs an outside
     autopilot process, e.g. a SITL build, is not flown by campaigns)."""
+    from controller.core.setup import LAWS as CORE_LAWS
     from missions.evaluate import LAWS as EVALUATE_LAWS
-    from missions.mission_file import LAWS as CORE_LAWS
 
     return {label: (law, adaptive) for label, law, adaptive in EVALUATE_LAWS if law in CORE_LAWS}
 
