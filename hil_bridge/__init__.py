@@ -23,7 +23,7 @@ _EXPORTS = {
     "LinkCounters": "hil_bridge.counters",
     "LinkCountersSnapshot": "hil_bridge.counters",
     "SimulatorEnd": "hil_bridge.lockstep",
-    "ControllerEnd": "hil_bridge.lockstep",
+    "ControllerEnd": "hil_bridge.lockstep_controller",
     "LockstepTimeout": "hil_bridge.lockstep",
     "SigningConfig": "hil_bridge.signing",
     "load_key": "hil_bridge.signing",

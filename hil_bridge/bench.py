@@ -27,7 +27,8 @@ import time
 from collections.abc import Iterator
 
 from hil_bridge.link import MavLink
-from hil_bridge.lockstep import ControllerEnd, SimulatorEnd
+from hil_bridge.lockstep import SimulatorEnd
+from hil_bridge.lockstep_controller import ControllerEnd
 from hil_bridge.peer import peer_process
 from hil_bridge.records import ActuatorFrame, SensorFrame
 from hil_bridge.sockets import set_recv_timeout

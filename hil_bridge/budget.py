@@ -27,7 +27,7 @@ import dataclasses
 import math
 import warnings
 
-from hil_bridge.codec import (
+from hil_bridge.payloads import (
     MSG_ID_HIL_ACTUATOR_CONTROLS,
     MSG_ID_HIL_GPS,
     MSG_ID_HIL_SENSOR,

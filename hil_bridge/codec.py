@@ -1,16 +1,13 @@
-"""MAVLink 2 framing of the four HIL messages, bit-exact with pymavlink, without its overhead.
+"""MAVLink 2 encoding of the four HIL messages, bit-exact with pymavlink, without its overhead.
 
-The fast path packs and unpacks the payload of ``HIL_SENSOR`` (107), ``HIL_ACTUATOR_CONTROLS``
-(93), ``HIL_GPS`` (113) and ``HIL_STATE_QUATERNION`` (115) with one precompiled
-``struct.Struct`` each, in the wire order of pymavlink's generated common dialect (fields
-sorted by type size), and frames them as MAVLink 2 (layout and checksum: ``hil_bridge.wire``).
+``Encoder`` packs the payload of ``HIL_SENSOR`` (107), ``HIL_ACTUATOR_CONTROLS`` (93),
+``HIL_GPS`` (113) and ``HIL_STATE_QUATERNION`` (115) with one precompiled ``struct.Struct``
+each (``hil_bridge.payloads``) and frames it as MAVLink 2 (layout and checksum:
+``hil_bridge.wire``); every other message of the common dialect is framed from pymavlink's
+own payload packer. The link's decoders are ``hil_bridge.decode``.
 
-* The payload's trailing zero bytes are cut on send (keeping at least one byte), and a short
-  payload is zero-extended on receive, as the MAVLink 2 spec and pymavlink do.
-* Field order comes from ``pymavlink.dialects.v20.common`` (checked at import); every other
-  message of that dialect is framed from pymavlink's own payload packer.
-* ``FAST_DECODERS`` (message id -> frame -> record) are the decoders of the link's receive
-  path; ``Encoder`` is its encoder.
+* The payload's trailing zero bytes are cut on send (keeping at least one byte), as the
+  MAVLink 2 spec and pymavlink do.
 
 Record <-> wire units: HIL_SENSOR is SI (gauss, hPa) as in the records; HIL_GPS carries degE7,
 mm, cm and cm/s, cdeg; HIL_STATE_QUATERNION carries degE7, mm, cm/s and mG. Encoding then
@@ -30,55 +27,22 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from hil_bridge.records import (
-    FIELDS_ACCEL,
-    FIELDS_BARO,
-    FIELDS_DIFF_PRESSURE,
-    FIELDS_GYRO,
-    FIELDS_MAG,
-    N_CONTROLS,
-    ActuatorFrame,
-    GpsFrame,
-    GroundTruthFrame,
-    SensorFrame,
-    new_actuator_frame,
-    new_ground_truth_frame,
-    new_sensor_frame,
+from hil_bridge.payloads import ACTUATOR as _ACTUATOR
+from hil_bridge.payloads import GPS as _GPS
+from hil_bridge.payloads import (
+    MSG_ID_HIL_ACTUATOR_CONTROLS,
+    MSG_ID_HIL_GPS,
+    MSG_ID_HIL_SENSOR,
+    MSG_ID_HIL_STATE_QUATERNION,
+    STANDARD_GRAVITY_M_S2,
 )
-from hil_bridge.wire import CRC_EXTRA, HEADER_LEN, IFLAG_SIGNED, MAX_PAYLOAD_LEN, crc_x25
+from hil_bridge.payloads import SENSOR as _SENSOR
+from hil_bridge.payloads import TRUTH as _TRUTH
+from hil_bridge.records import N_CONTROLS, ActuatorFrame, GpsFrame, GroundTruthFrame, SensorFrame
+from hil_bridge.wire import CRC_EXTRA, HEADER_LEN, IFLAG_SIGNED, crc_x25
 
-MSG_ID_HIL_ACTUATOR_CONTROLS = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS  # 93
-MSG_ID_HIL_SENSOR = mavlink.MAVLINK_MSG_ID_HIL_SENSOR  # 107
-MSG_ID_HIL_GPS = mavlink.MAVLINK_MSG_ID_HIL_GPS  # 113
-MSG_ID_HIL_STATE_QUATERNION = mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION  # 115
-
-STANDARD_GRAVITY_M_S2 = 9.80665  # mG <-> m/s² (PX4 CONSTANTS_ONE_G)
-
-# Payload layouts, in pymavlink's wire order (checked against the dialect below).
-_SENSOR = struct.Struct("<QfffffffffffffIB")
-_ACTUATOR = struct.Struct("<QQ16fB")
-_GPS = struct.Struct("<QiiiHHHhhhHBBBH")
-_TRUTH = struct.Struct("<Q4ffffiiihhhHHhhh")
 _HDR = struct.Struct("<BBBBBBHB")  # header after the magic byte
 _CRC = struct.Struct("<H")
-
-for _struct, _cls in (
-    (_SENSOR, mavlink.MAVLink_hil_sensor_message),
-    (_ACTUATOR, mavlink.MAVLink_hil_actuator_controls_message),
-    (_GPS, mavlink.MAVLink_hil_gps_message),
-    (_TRUTH, mavlink.MAVLink_hil_state_quaternion_message),
-):
-    if _struct.format != _cls.unpacker.format:  # pragma: no cover - guards a dialect change
-        raise ImportError(
-            f"pymavlink's {_cls.msgname} layout {_cls.unpacker.format!r} differs from the "
-            f"bridge's {_struct.format!r}: update hil_bridge.codec"
-        )
-
-_SENSOR_LEN = _SENSOR.size
-_ACTUATOR_LEN = _ACTUATOR.size
-_GPS_LEN = _GPS.size
-_TRUTH_LEN = _TRUTH.size
-_ZEROS = bytes(MAX_PAYLOAD_LEN)
 _X_SENSOR = CRC_EXTRA[MSG_ID_HIL_SENSOR]
 _X_ACTUATOR = CRC_EXTRA[MSG_ID_HIL_ACTUATOR_CONTROLS]
 _X_GPS = CRC_EXTRA[MSG_ID_HIL_GPS]
@@ -186,157 +150,6 @@ def pack_truth(r: GroundTruthFrame) -> bytes:
         )  # fmt: skip
     except (struct.error, OverflowError, TypeError, IndexError) as exc:
         raise EncodeError(f"cannot encode HIL_STATE_QUATERNION from {r!r}: {exc}") from None
-
-
-def unpack_gps(p: bytes) -> GpsFrame:
-    """GpsFrame of a full-length HIL_GPS payload (65535 = unknown becomes NaN / None)."""
-    t, lat, lon, alt, eph, epv, vel, vn, ve, vd, cog, fix, sats, gid, yaw = _GPS.unpack_from(p)
-    nan = math.nan
-    return GpsFrame(
-        t_us=t,
-        lat_deg=lat * 1e-7,
-        lon_deg=lon * 1e-7,
-        alt_m=alt * 1e-3,
-        vel_N_m_s=(vn * 0.01, ve * 0.01, vd * 0.01),
-        ground_speed_m_s=nan if vel == 65535 else vel * 0.01,
-        cog_deg=None if cog == 65535 else cog * 0.01,
-        eph_m=nan if eph == 65535 else eph * 0.01,
-        epv_m=nan if epv == 65535 else epv * 0.01,
-        fix_type=fix,
-        satellites_visible=sats,
-        gps_id=gid,
-        yaw_deg=None if yaw == 0 else (yaw % 36000) * 0.01,
-    )
-
-
-_MG_TO_M_S2 = STANDARD_GRAVITY_M_S2 * 1e-3
-
-
-def _truth_record(t: tuple) -> GroundTruthFrame:
-    """GroundTruthFrame of the unpacked HIL_STATE_QUATERNION fields (wire order)."""
-    g = _MG_TO_M_S2
-    return new_ground_truth_frame((
-        t[0],  # t_us
-        (t[1], t[2], t[3], t[4]),  # q_NB
-        (t[5], t[6], t[7]),  # omega_B_rad_s
-        t[8] * 1e-7,  # lat_deg
-        t[9] * 1e-7,  # lon_deg
-        t[10] * 1e-3,  # alt_m
-        (t[11] * 0.01, t[12] * 0.01, t[13] * 0.01),  # vel_N_m_s
-        (t[16] * g, t[17] * g, t[18] * g),  # accel_B_m_s2
-        t[14] * 0.01,  # ind_airspeed_m_s
-        t[15] * 0.01,  # true_airspeed_m_s
-    ))  # fmt: skip
-
-
-# --------------------------------------------------------------------------- validity
-
-
-def invalid_reason(record: Any) -> str | None:
-    """Why a decoded HIL record must not reach the plant or the controller, or None.
-
-    HIL_SENSOR: a NaN or infinite value in a field group flagged in ``fields_updated``
-    (unflagged fields carry no sample and are not checked). HIL_ACTUATOR_CONTROLS: a
-    non-finite motor command (channels 0..3; PX4 may leave unused channels NaN).
-    HIL_STATE_QUATERNION: a non-finite attitude or rate. HIL_GPS has only integer fields.
-    """
-    kind = type(record)
-    if kind is SensorFrame:
-        f = record.fields_updated
-        s = 0.0
-        if f & FIELDS_ACCEL:
-            a = record.accel_B_m_s2
-            s += a[0] + a[1] + a[2]
-        if f & FIELDS_GYRO:
-            g = record.gyro_B_rad_s
-            s += g[0] + g[1] + g[2]
-        if f & FIELDS_MAG:
-            m = record.mag_B_gauss
-            s += m[0] + m[1] + m[2]
-        if f & FIELDS_BARO:
-            s += record.abs_pressure_hPa + record.pressure_alt_m + record.temperature_degC
-        if f & FIELDS_DIFF_PRESSURE:
-            s += record.diff_pressure_hPa
-        # float32 values cannot overflow a double sum: s - s is 0 unless a term is NaN/inf
-        return None if s - s == 0.0 else "non-finite value in an updated HIL_SENSOR field"
-    if kind is ActuatorFrame:
-        c = record.controls
-        s = c[0] + c[1] + c[2] + c[3]
-        return None if s - s == 0.0 else "non-finite motor command in HIL_ACTUATOR_CONTROLS"
-    if kind is GroundTruthFrame:
-        q = record.q_NB
-        w = record.omega_B_rad_s
-        s = q[0] + q[1] + q[2] + q[3] + w[0] + w[1] + w[2]
-        return None if s - s == 0.0 else "non-finite attitude or rate in HIL_STATE_QUATERNION"
-    return None
-
-
-# --------------------------------------------------------------------------- frames
-
-
-def _payload(frame: bytes, size: int) -> bytes:
-    n = frame[1]
-    p = frame[HEADER_LEN : HEADER_LEN + n]
-    return p + _ZEROS[: size - n] if n < size else p
-
-
-# Fast decoders of the link's receive path: frame -> record, or INVALID when a used value
-# is NaN/inf (the same rule as ``invalid_reason``, checked on the unpacked tuple first).
-# Records are built with the factories of ``hil_bridge.records.record_factory``.
-INVALID = object()
-
-
-def _fast_sensor(frame: bytes) -> Any:
-    n = frame[1]
-    if n >= _SENSOR_LEN:
-        t = _SENSOR.unpack_from(frame, HEADER_LEN)
-    else:
-        t = _SENSOR.unpack(frame[HEADER_LEN : HEADER_LEN + n] + _ZEROS[: _SENSOR_LEN - n])
-    s = t[1] + t[2] + t[3] + t[4] + t[5] + t[6] + t[7] + t[8] + t[9] + t[10] + t[11] + t[12]
-    s += t[13]
-    r = new_sensor_frame((
-        t[0], (t[1], t[2], t[3]), (t[4], t[5], t[6]), (t[7], t[8], t[9]),
-        t[10], t[11], t[12], t[13], t[14], t[15],
-    ))  # fmt: skip
-    if s - s != 0.0 and invalid_reason(r) is not None:  # some value is NaN/inf: is it used?
-        return INVALID
-    return r
-
-
-def _fast_actuator(frame: bytes) -> Any:
-    n = frame[1]
-    if n >= _ACTUATOR_LEN:
-        t = _ACTUATOR.unpack_from(frame, HEADER_LEN)
-    else:
-        t = _ACTUATOR.unpack(frame[HEADER_LEN : HEADER_LEN + n] + _ZEROS[: _ACTUATOR_LEN - n])
-    s = t[2] + t[3] + t[4] + t[5]
-    if s - s != 0.0:
-        return INVALID
-    return new_actuator_frame((t[0], t[2:18], t[18], t[1]))
-
-
-def _fast_truth(frame: bytes) -> Any:
-    n = frame[1]
-    if n >= _TRUTH_LEN:
-        t = _TRUTH.unpack_from(frame, HEADER_LEN)
-    else:
-        t = _TRUTH.unpack(frame[HEADER_LEN : HEADER_LEN + n] + _ZEROS[: _TRUTH_LEN - n])
-    s = t[1] + t[2] + t[3] + t[4] + t[5] + t[6] + t[7]  # attitude and rate (invalid_reason)
-    if s - s != 0.0:
-        return INVALID
-    return _truth_record(t)
-
-
-def _fast_gps(frame: bytes) -> Any:
-    return unpack_gps(_payload(frame, _GPS_LEN))
-
-
-FAST_DECODERS: dict[int, Callable[[bytes], Any]] = {
-    MSG_ID_HIL_ACTUATOR_CONTROLS: _fast_actuator,
-    MSG_ID_HIL_SENSOR: _fast_sensor,
-    MSG_ID_HIL_STATE_QUATERNION: _fast_truth,
-    MSG_ID_HIL_GPS: _fast_gps,
-}
 
 
 class Encoder:

@@ -26,8 +26,9 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from hil_bridge.codec import FAST_DECODERS, INVALID, Encoder
+from hil_bridge.codec import Encoder
 from hil_bridge.counters import LinkCounters
+from hil_bridge.decode import FAST_DECODERS, INVALID
 from hil_bridge.framing import FrameParser
 from hil_bridge.signing import Signer, SigningConfig, SigningState, Verifier
 from hil_bridge.tlog import TlogWriter

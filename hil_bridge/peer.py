@@ -66,7 +66,7 @@ def peer_process(
 
 def _controller(args: argparse.Namespace) -> int:
     from hil_bridge.link import MavLink
-    from hil_bridge.lockstep import ControllerEnd
+    from hil_bridge.lockstep_controller import ControllerEnd
     from hil_bridge.records import ActuatorFrame
     from hil_bridge.transport import open_transport
 

@@ -47,7 +47,7 @@ from controller.core.vehicle_api import BatteryReading
 from controller.core.vehicle_log import VEHICLE_LOG_COLUMNS
 from controller.vehicle.ground_link_streams import local_ne_m
 from hil_bridge.link import MavLink
-from hil_bridge.lockstep import ControllerEnd
+from hil_bridge.lockstep_controller import ControllerEnd
 from hil_bridge.records import ActuatorFrame
 from hil_bridge.signing import RejectNotice
 from hil_bridge.ticklog import TickLog

@@ -481,7 +481,7 @@ def run_memory(
         sensor frame, must answer that frame's ``t_us``.
     max_ticks : stop after this many ticks (needed when the setup has no duration).
     """
-    from hil_bridge.lockstep import ControllerEnd
+    from hil_bridge.lockstep_controller import ControllerEnd
     from hil_bridge.transport_memory import memory_pair
 
     if setup.duration_s is None and max_ticks is None:

@@ -7,7 +7,7 @@ import json
 import subprocess
 import time
 
-from hil_bridge.codec import FAST_DECODERS
+from hil_bridge.decode import FAST_DECODERS
 from hil_bridge.peer import peer_process as _peer_process
 from hil_bridge.records import ActuatorFrame, GpsFrame, GroundTruthFrame, SensorFrame
 from hil_bridge.wire import frame_msgid
@@ -17,7 +17,7 @@ CONTROLS = (0.25, 0.5, 0.75, 1.0) + (0.0,) * 12
 
 def decode(frame: bytes):
     """The record of one HIL frame by the decoder the link's receive path uses
-    (``codec.FAST_DECODERS``; ``codec.INVALID`` for a used NaN/inf value)."""
+    (``decode.FAST_DECODERS``; ``decode.INVALID`` for a used NaN/inf value)."""
     return FAST_DECODERS[frame_msgid(frame)](frame)
 
 

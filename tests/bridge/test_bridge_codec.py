@@ -16,7 +16,8 @@ from bridge_helpers import actuator, decode, gps, sensor, truth
 from pymavlink.dialects.v20 import common as mavlink
 
 from hil_bridge import wire
-from hil_bridge.codec import EncodeError, Encoder, invalid_reason
+from hil_bridge.codec import EncodeError, Encoder
+from hil_bridge.decode import invalid_reason
 from hil_bridge.records import ActuatorFrame, GpsFrame, GroundTruthFrame, SensorFrame
 from hil_bridge.signing import Signer, SigningState
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hil_bridge.link import MavLink
-from hil_bridge.lockstep import ControllerEnd
+from hil_bridge.lockstep_controller import ControllerEnd
 from hil_bridge.records import ActuatorFrame
 from hil_bridge.transport import open_transport
 from hil_bridge.transport_memory import memory_pair
