@@ -39,7 +39,7 @@ from missions.toml_text import parse_toml, read_utf8, resolve_toml_path
 from plant.model.events import PlantEvent
 from plant.model.params import GEOMETRIES
 from plant.model.setup import STARTS
-from plant.process.simulator_link import MODES
+from plant.process.plant_run import MODES
 
 LINKS = ("udp", "tcp", "serial", "memory")  # the runner's links (memory: one process)
 _CHOICES = {

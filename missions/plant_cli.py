@@ -148,12 +148,8 @@ def main(args: argparse.Namespace) -> int:
     from missions.verdict import plant_verdict
     from plant.physics.simulator import Simulator
     from plant.physics.world import WorldError
-    from plant.process.simulator_link import (
-        PlantLoop,
-        PlantRunError,
-        print_summary,
-        write_summary_json,
-    )
+    from plant.process.plant_run import PlantRunError, print_summary, write_summary_json
+    from plant.process.simulator_link import PlantLoop
 
     if not math.isfinite(args.spin_us) or args.spin_us < 0:
         print(f"quadhil plant: --spin-us = {args.spin_us!r} must be >= 0", file=sys.stderr)
@@ -272,8 +268,8 @@ def _serve_json(args, setup, url: str) -> int:
     from missions.verdict import plant_verdict
     from plant.physics.simulator import Simulator
     from plant.physics.world import WorldError
+    from plant.process.plant_run import PlantRunError, print_summary, write_summary_json
     from plant.process.simulator_json import JsonPlantLoop, parse_json_url
-    from plant.process.simulator_link import PlantRunError, print_summary, write_summary_json
 
     try:
         host, port = parse_json_url(url)

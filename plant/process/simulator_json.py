@@ -42,7 +42,7 @@ from plant.process.ardupilot_json import (
     decode_servo_packet,
     encode_state,
 )
-from plant.process.simulator_link import PlantRunError, PlantRunResult
+from plant.process.plant_run import PlantRunError, PlantRunResult
 
 JSON_PORT = 9002
 _ZEROS12 = (0.0,) * 12

@@ -160,7 +160,7 @@ def test_tcp_peer_that_leaves_mid_flight_ends_the_run_at_once(policy):
     # GIVEN the plant serving tcpin with a 10 s reply timeout WHEN the vehicle answers 200
     # ticks of a 5 s mission and then closes its connection THEN the run stops with
     # PlantRunError naming the peer's departure (not a reply timeout), well before 10 s
-    from plant.process.simulator_link import PlantRunError
+    from plant.process.plant_run import PlantRunError
 
     server = open_transport("tcpin:127.0.0.1:0")
     port = server.local_address[1]
@@ -196,7 +196,7 @@ def test_tcp_peer_that_leaves_mid_flight_ends_the_run_at_once(policy):
 def test_a_new_udp_peer_taking_over_a_lockstep_flight_ends_it_with_a_clear_error():
     # GIVEN a lockstep flight over UDP (peer timeout 0.2 s, reply timeout 10 s) whose
     # vehicle answers 100 ticks and falls silent
-    from plant.process.simulator_link import PlantRunError
+    from plant.process.plant_run import PlantRunError
 
     server = open_transport("udpin:127.0.0.1:0", peer_timeout_s=0.2)
     port = server.local_address[1]
