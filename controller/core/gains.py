@@ -18,7 +18,8 @@ from controller.law.height import HeightGains
 from controller.law.mrac import MracGains
 from controller.law.quat import HystereticSwitch
 from controller.peers.lee import LeeGeometric, lee_gains
-from controller.peers.px4 import Px4Cascade, px4_gains
+from controller.peers.px4 import Px4Cascade
+from controller.peers.px4_gains import px4_gains
 
 if TYPE_CHECKING:
     from controller.core.flight_core import FlightCore

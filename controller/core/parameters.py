@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from controller.law.param_table import ParamSpec, ParamTable
 from controller.peers.lee import LEE_PARAM_SPECS
-from controller.peers.px4 import PX4_PARAM_SPECS
+from controller.peers.px4_gains import PX4_PARAM_SPECS
 
 _B = dict(kind="int", unit="bool")
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import ctypes as C
 
-from controller.core.c_law import F3, F4, Design
+from controller.core.c_records import F3, F4, Design
 
 F = C.c_float
 P = C.POINTER

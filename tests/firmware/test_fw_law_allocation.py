@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from fw_law import AllocResult, AllocState, Geometry
 
-from controller.core.c_law import GEOMETRY, design_record
+from controller.core.c_records import GEOMETRY, design_record
 from controller.law.allocation import SAT_ROLL_PITCH, SAT_YAW, Allocator
 from controller.law.params import DesignParams, rotor_geometry
 

@@ -23,7 +23,8 @@ from controller.core.setup import LAWS, VehicleSetup
 from controller.law.events import RollPulses
 from controller.law.param_table import MAX_NAME_LEN, ParamTable
 from controller.peers.lee import LEE_PARAM_SPECS, LeeGains, LeeGeometric, lee_gains
-from controller.peers.px4 import PX4_PARAM_SPECS, Px4Cascade, Px4Gains, px4_gains
+from controller.peers.px4 import Px4Cascade
+from controller.peers.px4_gains import PX4_PARAM_SPECS, Px4Gains, px4_gains
 from missions.metrics import mean_over
 from missions.metrics import roll_step_figures as roll_steps
 from plant.model.events import AttachPayload

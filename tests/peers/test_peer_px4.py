@@ -18,15 +18,13 @@ from controller.law.allocation import Allocator
 from controller.law.params import DesignParams, rotor_geometry
 from controller.peers.px4 import (
     I_FACTOR_RATE_RAD_S,
-    PX4_PARAM_SPECS,
     Px4AttitudeP,
     Px4Cascade,
-    Px4Gains,
     Px4RatePid,
     butterworth2_coefficients,
-    px4_gains,
     px4_normalized_torque_unit,
 )
+from controller.peers.px4_gains import PX4_PARAM_SPECS, Px4Gains, px4_gains
 
 R = math.radians
 BIG = (1000.0, 1000.0, 1000.0)
