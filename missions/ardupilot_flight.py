@@ -47,7 +47,7 @@ from controller.law import quat
 from controller.law.events import AttitudeStep, RollPulses
 from controller.law.sequencer import Sequencer
 from missions.ardupilot_sitl import ArduPilotSitl, SitlError, find_build
-from plant.physics.simulator import PLANT_LOG_COLUMNS
+from plant.physics.plant_log import PLANT_LOG_COLUMNS
 
 TAKEOFF_S = 10.0
 SPEEDUP = 100.0

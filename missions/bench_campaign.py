@@ -16,8 +16,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from missions.campaign_engine import DaskEngine, LocalEngine, local_dask_cluster, run_campaign
+from missions.campaign_engine import run_campaign
 from missions.campaign_file import load_campaign
+from missions.campaign_pools import DaskEngine, LocalEngine, local_dask_cluster
 
 
 def _warm() -> None:

@@ -45,7 +45,8 @@ def _sigterm_as_interrupt(signum, frame) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from missions.campaign_engine import CampaignRunError, DaskEngine, LocalEngine, run_campaign
+    from missions.campaign_engine import CampaignRunError, run_campaign
+    from missions.campaign_pools import DaskEngine, LocalEngine
     from missions.campaign_report import write_report
 
     progress = None if args.quiet else sys.stderr

@@ -38,13 +38,19 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from missions.campaign_checks import (
+    CampaignError,
+    Errors,
+    distribution,
+    get_integer,
+    get_number,
+    get_string,
+    get_table,
+)
 from missions.campaign_params import (
-    DISTRIBUTIONS,
-    PARAMETER_NAMES,
     Distribution,
     apply_parameters,
     draw_sample,
-    parameter_spec,
 )
 from missions.metrics import PAPER
 from missions.mission_file import (
@@ -69,16 +75,6 @@ METRIC_NAMES = tuple(m[0] for m in METRICS)
 PAPER_CRITERIA: dict[str, float] = asdict(PAPER)
 MAX_SAMPLES = 1_000_000
 _CAMPAIGN_KEYS = ("name", "description", "mission", "laws", "samples", "seed", "perturbation_t_s")
-_DIST_KEYS = {
-    "uniform": ("dist", "min", "max"),
-    "normal": ("dist", "mean", "std", "min", "max"),
-    "log-uniform": ("dist", "min", "max"),
-    "choice": ("dist", "values"),
-}
-
-
-class CampaignError(ValueError):
-    """A campaign file that cannot be flown; the message names file, key, value and the rule."""
 
 
 def flyable_laws() -> dict[str, tuple[str, bool]]:
@@ -86,13 +82,13 @@ def flyable_laws() -> dict[str, tuple[str, bool]]:
     law, adaptive), those the in-memory flight core runs (a law that needs an outside
     autopilot process, e.g. a SITL build, is not flown by campaigns)."""
     from controller.core.setup import LAWS as CORE_LAWS
-    from missions.evaluate import LAWS as EVALUATE_LAWS
+    from missions.evaluate_matrix import LAWS as EVALUATE_LAWS
 
     return {label: (law, adaptive) for label, law, adaptive in EVALUATE_LAWS if law in CORE_LAWS}
 
 
 def _all_law_labels() -> list[str]:
-    from missions.evaluate import LAWS as EVALUATE_LAWS
+    from missions.evaluate_matrix import LAWS as EVALUATE_LAWS
 
     return [label for label, _, _ in EVALUATE_LAWS]
 
@@ -184,36 +180,36 @@ def parse_campaign(
     check_samples: bool = True,
 ) -> Campaign:
     doc = parse_toml(text, source, CampaignError)
-    err = _Errors(source)
+    err = Errors(source)
     for key in doc:
         if key not in ("campaign", "parameters", "criteria"):
             raise err.at(
                 "top level", key, doc[key], "unknown table; allowed: campaign, parameters, criteria"
             )
-    c = _table(doc, "campaign", err, required=True)
+    c = get_table(doc, "campaign", err, required=True)
     for key in c:
         if key not in _CAMPAIGN_KEYS:
             raise err.at(
                 "[campaign]", key, c[key], f"unknown key; allowed: {', '.join(_CAMPAIGN_KEYS)}"
             )
-    name = _string(c, "name", err, default=Path(source).stem)
-    description = _string(c, "description", err, default="")
+    name = get_string(c, "name", err, default=Path(source).stem)
+    description = get_string(c, "description", err, default="")
     if "mission" not in c:
         raise CampaignError(
             f"{source}: [campaign] missing required key mission (a mission "
             "file or a shipped mission's name)"
         )
-    mission_ref = _string(c, "mission", err)
+    mission_ref = get_string(c, "mission", err)
     base_path = _base_path(mission_ref, folder, err)
     base = _base_tables(base_path, err)
     laws = _laws(c, err)
     n = samples if samples is not None else c.get("samples")
     if n is None:
         raise CampaignError(f"{source}: [campaign] missing required key samples")
-    n = _integer({"samples": n}, "samples", err, 1, MAX_SAMPLES)
-    seed = _integer(c, "seed", err, 0, 2**32 - 1, default=0)
+    n = get_integer({"samples": n}, "samples", err, 1, MAX_SAMPLES)
+    seed = get_integer(c, "seed", err, 0, 2**32 - 1, default=0)
     duration = float(base["mission"]["duration_s"])
-    t_p = _number(c, "perturbation_t_s", err, default=1.0)
+    t_p = get_number(c, "perturbation_t_s", err, default=1.0)
     if not 0.0 <= t_p < duration:
         raise err.at(
             "[campaign]",
@@ -221,15 +217,15 @@ def parse_campaign(
             t_p,
             f"allowed range [0, {duration:g}) (the base mission's duration_s)",
         )
-    raw_params = _table(doc, "parameters", err)
-    distributions = {k: _distribution(k, v, err) for k, v in raw_params.items()}
+    raw_params = get_table(doc, "parameters", err)
+    distributions = {k: distribution(k, v, err) for k, v in raw_params.items()}
     criteria = dict(PAPER_CRITERIA)
-    for key, value in _table(doc, "criteria", err).items():
+    for key, value in get_table(doc, "criteria", err).items():
         if key not in METRIC_NAMES:
             raise err.at(
                 "[criteria]", key, value, f"unknown metric; allowed: {', '.join(METRIC_NAMES)}"
             )
-        criteria[key] = _number({key: value}, key, err)
+        criteria[key] = get_number({key: value}, key, err)
     fingerprint = hashlib.sha256(
         json.dumps(
             {"base": base, "laws": laws, "seed": seed, "t": t_p, "params": raw_params},
@@ -277,7 +273,7 @@ def _build(campaign: Campaign, tables: Mapping[str, Any], what: str, law: str) -
         raise CampaignError(f"{exc}; this sample cannot be flown: narrow [parameters]") from None
 
 
-def _check_extremes(campaign: Campaign, err: _Errors) -> None:
+def _check_extremes(campaign: Campaign, err: Errors) -> None:
     """Each parameter alone at each end of its distribution's support through the mission
     validator (the others at the base mission's values)."""
     dists = campaign.distributions
@@ -306,52 +302,7 @@ def _check_extremes(campaign: Campaign, err: _Errors) -> None:
                 ) from None
 
 
-def _distribution(key: str, raw: Any, err: _Errors) -> Distribution:
-    where = "[parameters]"
-    if key not in PARAMETER_NAMES:
-        raise err.at(where, key, raw, f"unknown parameter; allowed: {', '.join(PARAMETER_NAMES)}")
-    integer = parameter_spec(key).integer
-    if _is_number(raw):
-        return Distribution("choice", values=(float(raw),))
-    if not isinstance(raw, dict):
-        raise err.at(where, key, raw, "must be a number or a table {dist = ..., ...}")
-    kind = raw.get("dist")
-    if kind not in DISTRIBUTIONS:
-        raise err.at(where, key, raw, f"dist must be one of {', '.join(map(repr, DISTRIBUTIONS))}")
-    for k in raw:
-        if k not in _DIST_KEYS[kind]:
-            raise err.at(
-                where,
-                key,
-                raw,
-                f"unknown key {k!r} for {kind}; allowed: {', '.join(_DIST_KEYS[kind])}",
-            )
-    if kind == "choice":
-        values = raw.get("values")
-        if not isinstance(values, list) or not values or not all(map(_is_number, values)):
-            raise err.at(where, key, raw, "choice needs values = [a non-empty list of numbers]")
-        if integer and not all(isinstance(v, int) for v in values):
-            raise err.at(where, key, raw, f"{key} takes whole numbers")
-        return Distribution("choice", values=tuple(float(v) for v in values))
-    at = f"{where} {key}"
-    optional = kind == "normal"  # a normal's bounds are optional (then it is not truncated)
-    lo = _number(raw, "min", err, at, default=-math.inf if optional else None)
-    hi = _number(raw, "max", err, at, default=math.inf if optional else None)
-    if lo > hi:
-        raise err.at(where, key, raw, f"min = {lo!r} > max = {hi!r}; allowed: min <= max")
-    if kind == "log-uniform" and lo <= 0.0:
-        raise err.at(where, key, raw, f"log-uniform needs min > 0 (got {lo!r})")
-    if kind == "normal":
-        mean, std = _number(raw, "mean", err, at), _number(raw, "std", err, at)
-        if not std > 0.0:
-            raise err.at(where, key, raw, f"std = {std!r}; allowed: std > 0")
-        if lo == hi:
-            raise err.at(where, key, raw, "normal needs min < max")
-        return Distribution("normal", lo, hi, mean=mean, std=std)
-    return Distribution(kind, lo, hi)
-
-
-def _base_path(ref: str, folder: Path | None, err: _Errors) -> Path:
+def _base_path(ref: str, folder: Path | None, err: Errors) -> Path:
     if folder is not None and (folder / ref).is_file():
         return folder / ref
     try:
@@ -360,7 +311,7 @@ def _base_path(ref: str, folder: Path | None, err: _Errors) -> Path:
         raise err.at("[campaign]", "mission", ref, str(exc).split(": ", 1)[-1]) from None
 
 
-def _base_tables(path: Path, err: _Errors) -> dict[str, Any]:
+def _base_tables(path: Path, err: Errors) -> dict[str, Any]:
     """The base mission's tables, validated as a mission; it must fly roll pulses (the
     metrics are theirs) and leave the law and the adaptation to the campaign."""
     try:
@@ -395,7 +346,7 @@ def _base_tables(path: Path, err: _Errors) -> dict[str, Any]:
     return doc
 
 
-def _laws(c: Mapping[str, Any], err: _Errors) -> list[str]:
+def _laws(c: Mapping[str, Any], err: Errors) -> list[str]:
     flyable = flyable_laws()
     laws = c.get("laws", list(flyable))
     if not isinstance(laws, list) or not laws or not all(isinstance(x, str) for x in laws):
@@ -417,58 +368,3 @@ def _laws(c: Mapping[str, Any], err: _Errors) -> list[str]:
     if len(set(laws)) != len(laws):
         raise err.at("[campaign]", "laws", laws, "a law is listed twice")
     return laws
-
-
-# -- small validators ---------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Errors:
-    source: str
-
-    def at(self, where: str, key: str, value: Any, rule: str) -> CampaignError:
-        text = repr(value) if not isinstance(value, dict) else _inline(value)
-        text = text if len(text) < 90 else text[:87] + "..."
-        return CampaignError(f"{self.source}: {where} {key} = {text}: {rule}")
-
-
-def _inline(t: Mapping[str, Any]) -> str:
-    return "{" + ", ".join(f"{k} = {json.dumps(v)}" for k, v in t.items()) + "}"
-
-
-def _is_number(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool)
-
-
-def _table(doc: Mapping[str, Any], name: str, err: _Errors, required: bool = False) -> dict:
-    if name not in doc:
-        if required:
-            raise CampaignError(f"{err.source}: missing the [{name}] table")
-        return {}
-    t = doc[name]
-    if not isinstance(t, dict):
-        raise err.at("top level", name, t, f"must be a table ([{name}])")
-    return t
-
-
-def _string(t: Mapping[str, Any], key: str, err: _Errors, default: str | None = None) -> str:
-    v = t.get(key, default)
-    if not isinstance(v, str):
-        raise err.at("[campaign]", key, v, "must be a string")
-    return v
-
-
-def _number(t, key, err: _Errors, where: str = "[campaign]", default: float | None = None):
-    if key not in t:
-        if default is None:
-            raise CampaignError(f"{err.source}: {where} missing required key {key}")
-        return default
-    v = t[key]
-    if not _is_number(v) or not math.isfinite(v):  # ±inf defaults never come from a file
-        raise err.at(where, key, v, "must be a finite number")
-    return float(v)
-
-
-def _integer(t, key, err: _Errors, lo: int, hi: int, default: int | None = None) -> int:
-    v = t.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-        raise err.at("[campaign]", key, v, f"must be a whole number in [{lo}, {hi}]")
-    return v

@@ -12,6 +12,10 @@ generator's command q_c (``cmd_q*``), the reference q_r (``ref_q*``) and the mis
 * each payload event: the steady roll / pitch offset and tilt against the reference;
 * each adaptation switch: tilt before, the time until the tilt stays below 1°, steady tilt;
 * hover offset before the first event; rotor saturation.
+
+Over 400 lines on purpose: this is the one module that computes every claim (rise,
+overshoot, errors, settling) and holds the paper's thresholds (``PAPER``); the flight tests,
+the campaign criteria and the scorecard all import them from here.
 """
 
 from __future__ import annotations

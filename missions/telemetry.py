@@ -1,6 +1,6 @@
 """``telemetry.csv`` (DESIGN §7): the plant's truth log and the vehicle's log, joined per tick.
 
-The plant writes ``plant.csv`` (``plant.physics.simulator.PLANT_LOG_COLUMNS``), the vehicle
+The plant writes ``plant.csv`` (``plant.physics.plant_log.PLANT_LOG_COLUMNS``), the vehicle
 ``vehicle.csv`` (``controller.core.vehicle_log.VEHICLE_LOG_COLUMNS``); both rows of a tick carry
 the same ``t_us``. The join keeps the ticks both ends completed from flight start on
 (``mission_t_us >= 0``), puts mission time in ``t_s``, adds the ZYX Euler angles of the

@@ -7,7 +7,7 @@ keeps its own copy of the column names; the runner reads either file as ``plant.
 from __future__ import annotations
 
 from controller.vehicle.process import OBSERVED_PLANT_COLUMNS
-from plant.physics.simulator import PLANT_LOG_COLUMNS
+from plant.physics.plant_log import PLANT_LOG_COLUMNS
 
 
 def test_observed_plant_log_has_the_plant_log_columns() -> None:

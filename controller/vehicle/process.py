@@ -73,7 +73,7 @@ OBSERVED_PLANT_COLUMNS: tuple[str, ...] = (
     "dist_tx_N_m", "dist_ty_N_m", "dist_tz_N_m",
     "dist_fx_N", "dist_fy_N", "dist_fz_N",
 )
-"""The plant log's columns (``plant.physics.simulator.PLANT_LOG_COLUMNS``, same names) as the
+"""The plant log's columns (``plant.physics.plant_log.PLANT_LOG_COLUMNS``, same names) as the
 vehicle observes them: attitude, rates, NED position (from the first truth fix; down from the ground
 altitude EST_GND_ALT) and velocity from HIL_STATE_QUATERNION, the ESC commands it sent;
 rotor speeds, payload and disturbances, which no HIL message carries, are NaN."""

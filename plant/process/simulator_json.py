@@ -31,7 +31,8 @@ from typing import TextIO
 
 from hil_bridge.records import ACTUATOR_FLAG_LOCKSTEP, MODE_FLAG_SAFETY_ARMED, ActuatorFrame
 from hil_bridge.ticklog import TickLog
-from plant.physics.simulator import PLANT_LOG_COLUMNS, Simulator
+from plant.physics.plant_log import PLANT_LOG_COLUMNS
+from plant.physics.simulator import Simulator
 from plant.process.ardupilot_json import (
     BACKWARDS,
     NEW,

@@ -39,7 +39,8 @@ from hil_bridge.lockstep import LockstepTimeout, SimulatorEnd
 from hil_bridge.records import ActuatorFrame, GpsFrame, GroundTruthFrame, SensorFrame
 from hil_bridge.ticklog import TickLog
 from plant.model.setup import PlantSetup
-from plant.physics.simulator import PLANT_LOG_COLUMNS, Simulator
+from plant.physics.plant_log import PLANT_LOG_COLUMNS
+from plant.physics.simulator import Simulator
 from plant.process.plant_messages import (
     HEARTBEAT_PERIOD_US,
     PLANT_HEARTBEAT,

@@ -4,7 +4,7 @@ it gets for a scorecard cell."""
 from __future__ import annotations
 
 from missions.ardupilot_flight import TAKEOFF_S, ardupilot_plant_setup
-from missions.evaluate import SCENARIOS, mission_text
+from missions.evaluate_matrix import SCENARIOS, mission_text
 from missions.mission_file import parse_mission
 
 

@@ -76,7 +76,7 @@ def test_unknown_law_is_refused_with_the_flyable_ones(tmp_path):
 
 def test_the_laws_are_evaluate_s_registry():
     # THEN a campaign flies exactly the in-memory laws quadhil evaluate flies
-    from missions.evaluate import LAWS
+    from missions.evaluate_matrix import LAWS
 
     assert list(flyable_laws()) == [label for label, _, _ in LAWS]
 

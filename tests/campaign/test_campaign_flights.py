@@ -14,15 +14,9 @@ from pathlib import Path
 import pytest
 from campaign_helpers import without_wall, write_campaign
 
-from missions.campaign_engine import (
-    DaskEngine,
-    LocalEngine,
-    flight_figures,
-    fly_flight,
-    local_dask_cluster,
-    run_campaign,
-)
+from missions.campaign_engine import flight_figures, fly_flight, run_campaign
 from missions.campaign_file import load_campaign
+from missions.campaign_pools import DaskEngine, LocalEngine, local_dask_cluster
 from missions.campaign_store import RESULTS_FILE, read_rows
 
 ROOT = Path(__file__).resolve().parents[2]

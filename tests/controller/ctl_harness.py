@@ -21,7 +21,8 @@ from controller.core.flight_core import FlightCore
 from controller.core.setup import VehicleSetup
 from controller.core.vehicle_log import VEHICLE_LOG_COLUMNS
 from hil_bridge import ControllerEnd, MavLink, SimulatorEnd, memory_pair
-from plant.physics.simulator import PLANT_LOG_COLUMNS, Simulator
+from plant.physics.plant_log import PLANT_LOG_COLUMNS
+from plant.physics.simulator import Simulator
 
 
 @dataclass

@@ -12,7 +12,7 @@ from controller.law import quat
 from hil_bridge.ticklog import TickLog, read_ticklog
 from missions.telemetry import TELEMETRY_COLUMNS, merge_logs
 from missions.telemetry_columns import COLUMNS, markdown
-from plant.physics.simulator import PLANT_LOG_COLUMNS
+from plant.physics.plant_log import PLANT_LOG_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[2]
 

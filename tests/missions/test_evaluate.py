@@ -6,7 +6,8 @@ import json
 
 import pytest
 
-from missions.evaluate import LAWS, SCENARIOS, mission_text, run_matrix
+from missions.evaluate import run_matrix
+from missions.evaluate_matrix import LAWS, SCENARIOS, mission_text
 from missions.mission_file import parse_mission
 
 

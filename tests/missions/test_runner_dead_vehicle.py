@@ -39,7 +39,7 @@ def test_an_aborted_run_without_telemetry_still_writes_metrics_json_saying_abort
 
     from hil_bridge.ticklog import TickLog
     from missions import runner
-    from plant.physics.simulator import PLANT_LOG_COLUMNS
+    from plant.physics.plant_log import PLANT_LOG_COLUMNS
 
     out = tmp_path / "out"
     out.mkdir()

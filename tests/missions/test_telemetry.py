@@ -11,7 +11,7 @@ from controller.core.vehicle_log import VEHICLE_LOG_COLUMNS
 from controller.law import quat
 from hil_bridge.ticklog import TickLog, read_ticklog
 from missions.telemetry import TELEMETRY_COLUMNS, euler_zyx_deg_libm, merge_logs
-from plant.physics.simulator import PLANT_LOG_COLUMNS
+from plant.physics.plant_log import PLANT_LOG_COLUMNS
 
 
 def test_libm_euler_angles_equal_the_flight_core_conversion_bit_for_bit():

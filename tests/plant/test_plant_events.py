@@ -19,7 +19,7 @@ from plant.model.frames import BodyState
 from plant.model.params import VehicleParams
 from plant.model.payload import MassProperties, add_point_mass, vehicle_mass_properties
 from plant.model.setup import PlantSetup, SetupError
-from plant.physics.simulator import PLANT_LOG_COLUMNS
+from plant.physics.plant_log import PLANT_LOG_COLUMNS
 from plant.physics.world import World
 
 COL = {name: i for i, name in enumerate(PLANT_LOG_COLUMNS)}

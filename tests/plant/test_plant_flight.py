@@ -12,7 +12,7 @@ from plant_helpers import actuator, fly
 from hil_bridge.records import FIELDS_BARO, FIELDS_IMU, FIELDS_MAG
 from plant.model.params import GEOMETRIES, VehicleParams
 from plant.model.setup import PlantSetup
-from plant.physics.simulator import PLANT_LOG_COLUMNS
+from plant.physics.plant_log import PLANT_LOG_COLUMNS
 
 COL = {name: i for i, name in enumerate(PLANT_LOG_COLUMNS)}
 

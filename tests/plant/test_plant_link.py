@@ -19,7 +19,8 @@ from hil_bridge.transport_serial import pty_pair
 from plant.model.events import AttachPayload, Disturbance
 from plant.model.params import VehicleParams, geometry_profile
 from plant.model.setup import PlantSetup
-from plant.physics.simulator import PLANT_LOG_COLUMNS, Simulator
+from plant.physics.plant_log import PLANT_LOG_COLUMNS
+from plant.physics.simulator import Simulator
 from plant.process.simulator_link import PlantLoop, run_memory
 
 V = VehicleParams()
