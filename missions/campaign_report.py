@@ -122,7 +122,7 @@ def _worst(rows: Sequence[Mapping[str, Any]], criteria: Mapping[str, float]) -> 
 def write_report(campaign: Campaign, out: Path, run: Any = None) -> dict[str, Any]:
     """Write report.md, report.json, plots/ and worst/ of ``out``; returns the JSON."""
     from missions.campaign_file import CampaignError
-    from missions.mission_toml import tables_to_toml
+    from missions.toml_text import tables_to_toml
 
     path = out / RESULTS_FILE
     if not path.exists():

@@ -25,7 +25,7 @@ from controller.law.events import (
     decode_event,
     encode_event,
 )
-from missions.mission_toml import Ctx, MissionError, no_unknown
+from missions.mission_checks import Ctx, MissionError, no_unknown
 from plant.model.events import AttachPayload, DetachPayload, Disturbance, MotorEfficiency
 
 FRAME_RADIUS_M = 0.20  # a payload must sit on the airframe: |(x, y)| <= arm 0.175 m + margin

@@ -25,17 +25,16 @@ from typing import Any
 from controller.core.setup import ESTIMATORS, LAWS
 from controller.law.events import ControllerEvent, encode_event
 from hil_bridge.lockstep import POLICIES
+from missions.mission_checks import Ctx, MissionError, no_unknown, table
 from missions.mission_events import f32, parse_event, through_the_wire
-from missions.mission_toml import (
+from missions.toml_text import (
     TOP_KEYS,
-    Ctx,
-    MissionError,
     dataclass_lines,
-    no_unknown,
-    table,
+    parse_toml,
+    read_utf8,
+    resolve_toml_path,
     toml_value,
 )
-from missions.toml_text import parse_toml, read_utf8, resolve_toml_path
 from plant.model.events import PlantEvent
 from plant.model.params import GEOMETRIES
 from plant.model.setup import STARTS

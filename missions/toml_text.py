@@ -1,4 +1,5 @@
-"""Reading a user's TOML file (a mission or a campaign): one set of clear errors for both.
+"""Reading a user's TOML file (a mission or a campaign): one set of clear errors for both; and
+writing mission tables back as TOML text.
 
 Each function takes the error class of its caller (``MissionError``, ``CampaignError``), so
 the message names the file and what was wrong with it: a directory, not UTF-8 (byte offset
@@ -7,9 +8,11 @@ and line), not TOML, a key given twice (with its table; ``tomllib`` names only t
 
 from __future__ import annotations
 
+import math
 import re
 import tomllib
 from collections.abc import Mapping
+from dataclasses import fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
@@ -73,3 +76,55 @@ def repeated_key(message: str, text: str) -> str:
     table = next((t.split("#")[0].strip() for t in reversed(lines[: n - 1])
                   if t.strip().startswith("[")), "the top level")
     return f": the key {key} of {table} is given twice (a key may appear once in a table)"
+
+
+TOP_KEYS = ("mission", "vehicle", "sensors", "design", "controller", "event")
+
+
+# -- writing ------------------------------------------------------------------------------
+def tables_to_toml(doc: Mapping[str, Any], header: str = "") -> str:
+    """TOML text of mission tables (``[mission]`` ... and ``[[event]]``) that parses back to
+    the very same tables (``mission_from_tables`` of either flies the same flight; unlike
+    ``Mission.to_toml``, no default is written, so none is rounded through float32)."""
+    lines = [f"# {line}" for line in header.splitlines()]
+    for name in TOP_KEYS:
+        if name not in doc:
+            continue
+        rows = doc[name] if name == "event" else [doc[name]]
+        for table in rows:
+            lines += ["", f"[[{name}]]" if name == "event" else f"[{name}]"]
+            lines += [f"{k} = {toml_value(v)}" for k, v in table.items()]
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isinf(v) or math.isnan(v):
+            raise ValueError(f"cannot write {v!r} to TOML")
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} {v!r} to TOML")
+
+
+def dataclass_lines(obj: Any) -> list[str]:
+    if not is_dataclass(obj):
+        raise TypeError(f"{obj!r} is not a dataclass")
+    lines = []
+    for f in fields(obj):
+        if f.name.startswith("_"):
+            continue
+        value = getattr(obj, f.name)
+        if is_dataclass(value) or isinstance(value, dict):
+            continue  # nested tables are derived (e.g. geometry); the scalars define them
+        try:
+            lines.append(f"{f.name} = {toml_value(value)}")
+        except TypeError:
+            continue
+    return lines

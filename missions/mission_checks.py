@@ -1,5 +1,5 @@
-"""The TOML values of mission and campaign files: checks whose errors name file, table, key,
-value and the rule (``MissionError``), and TOML text written back.
+"""The checks of mission files' values: errors that name file, table, key, value and the rule
+(``MissionError``). Reading and writing the TOML text: ``missions.toml_text``.
 
     ctx = Ctx(source, "mission")
     ctx.number(table, "duration_s", lo=0.0, hi=2147.0, lo_open=True)   # default None: required
@@ -9,10 +9,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields, is_dataclass
+from dataclasses import dataclass
 from typing import Any
-
-TOP_KEYS = ("mission", "vehicle", "sensors", "design", "controller", "event")
 
 
 class MissionError(ValueError):
@@ -113,52 +111,3 @@ class Ctx:
         if any(math.isnan(x) or math.isinf(x) or not lo <= x <= hi for x in out):
             raise self._err(key, v, f"each component must be finite and in [{lo:g}, {hi:g}]")
         return out
-
-
-# -- writing ------------------------------------------------------------------------------
-def tables_to_toml(doc: Mapping[str, Any], header: str = "") -> str:
-    """TOML text of mission tables (``[mission]`` ... and ``[[event]]``) that parses back to
-    the very same tables (``mission_from_tables`` of either flies the same flight; unlike
-    ``Mission.to_toml``, no default is written, so none is rounded through float32)."""
-    lines = [f"# {line}" for line in header.splitlines()]
-    for name in TOP_KEYS:
-        if name not in doc:
-            continue
-        rows = doc[name] if name == "event" else [doc[name]]
-        for table in rows:
-            lines += ["", f"[[{name}]]" if name == "event" else f"[{name}]"]
-            lines += [f"{k} = {toml_value(v)}" for k, v in table.items()]
-    return "\n".join(lines).lstrip("\n") + "\n"
-
-
-def toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isinf(v) or math.isnan(v):
-            raise ValueError(f"cannot write {v!r} to TOML")
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, list | tuple):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} {v!r} to TOML")
-
-
-def dataclass_lines(obj: Any) -> list[str]:
-    if not is_dataclass(obj):
-        raise TypeError(f"{obj!r} is not a dataclass")
-    lines = []
-    for f in fields(obj):
-        if f.name.startswith("_"):
-            continue
-        value = getattr(obj, f.name)
-        if is_dataclass(value) or isinstance(value, dict):
-            continue  # nested tables are derived (e.g. geometry); the scalars define them
-        try:
-            lines.append(f"{f.name} = {toml_value(value)}")
-        except TypeError:
-            continue
-    return lines
