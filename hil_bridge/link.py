@@ -220,28 +220,8 @@ class MavLink:
         ):
             dec = _FAST.get(data[7] | data[8] << 8 | data[9] << 16)
             if dec is not None:
-                if self._tlog is not None:
-                    self._tlog.write(data)
-                sysid = data[5]
-                peer = self.peer_system_id
-                if peer is None:
-                    self.peer_system_id = sysid
-                elif sysid != peer:
-                    c.foreign_sysid += 1
-                    return []
-                key = sysid << 8 | data[6]
-                last = self._seq.get(key)
-                seq = data[4]
-                if last is None or seq == (last + 1) & 0xFF:
-                    self._seq[key] = seq
-                else:
-                    self._seq_jump(key, seq, last)
-                c.frames_in += 1
-                item = dec(data)
-                if item is _INVALID:
-                    c.invalid_values += 1
-                    return []
-                return [item]
+                item = self._admit(data, dec)
+                return [] if item is None else [item]
         frames = self._parser.feed(data, self._datagram)
         if not frames:
             return []
