@@ -106,14 +106,20 @@ class _SimTimeLink:
         return items
 
 
-def test_prompt_vehicle_answers_every_tick_on_time_and_the_command_is_held():
-    # GIVEN 500 Hz for 200 ticks on a simulated clock, a vehicle answering each frame at once
+def _sim_ends(**kw) -> tuple[SimClock, MavLink, RealtimeSimulatorEnd, ControllerEnd]:
+    """A 500 Hz real-time plant end on a simulated clock (``kw``: its options), its link,
+    and the vehicle end it talks to over the in-memory link."""
     clock = SimClock()
     a, b = memory_pair()
     plant_link = MavLink(a, 1, 200)
     rt = RealtimeSimulatorEnd(_SimTimeLink(plant_link, clock), 500.0, clock_ns=clock,
-                              sleep=clock.sleep)
-    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
+                              sleep=clock.sleep, **kw)
+    return clock, plant_link, rt, ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
+
+
+def test_prompt_vehicle_answers_every_tick_on_time_and_the_command_is_held():
+    # GIVEN 500 Hz for 200 ticks on a simulated clock, a vehicle answering each frame at once
+    clock, plant_link, rt, ctl = _sim_ends()
     cmds = []
     for k in range(200):
         cmds.append(rt.step(sensor((k + 1) * 2000)))
@@ -132,12 +138,7 @@ def test_prompt_vehicle_answers_every_tick_on_time_and_the_command_is_held():
 
 def test_slow_vehicle_replies_are_late():
     # GIVEN 500 Hz on a simulated clock and a vehicle that answers 3 ms after each 2 ms tick
-    clock = SimClock()
-    a, b = memory_pair()
-    plant_link = MavLink(a, 1, 200)
-    rt = RealtimeSimulatorEnd(_SimTimeLink(plant_link, clock), 500.0, clock_ns=clock,
-                              sleep=clock.sleep)
-    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
+    clock, plant_link, rt, ctl = _sim_ends()
     for k in range(60):
         rt.step(sensor((k + 1) * 2000))
         s = ctl.poll(0.0)
@@ -153,12 +154,7 @@ def test_slow_vehicle_replies_are_late():
 def test_unanswered_ticks_are_missing_after_the_window():
     # GIVEN 500 Hz on a simulated clock, window 8 ticks, and a vehicle that answers every
     # other frame at once and never the others
-    clock = SimClock()
-    a, b = memory_pair()
-    plant_link = MavLink(a, 1, 200)
-    rt = RealtimeSimulatorEnd(_SimTimeLink(plant_link, clock), 500.0, window_ticks=8,
-                              clock_ns=clock, sleep=clock.sleep)
-    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
+    _clock, plant_link, rt, ctl = _sim_ends(window_ticks=8)
     for k in range(100):
         rt.step(sensor((k + 1) * 2000))
         s = ctl.poll(0.0)
@@ -177,15 +173,10 @@ def test_silence_loses_the_link_and_a_reply_restores_it():
     # GIVEN 500 Hz on a simulated clock (30 ms silence timeout) and a vehicle that answers
     # 20 ticks at once, is silent for 50 ticks (100 ms), then answers again
     events = []
-    clock = SimClock()
-    a, b = memory_pair()
-    rt = RealtimeSimulatorEnd(
-        _SimTimeLink(MavLink(a, 1, 200), clock), 500.0, silence_timeout_s=0.03,
-        on_link_lost=lambda: events.append("lost"),
+    _clock, _link, rt, ctl = _sim_ends(
+        silence_timeout_s=0.03, on_link_lost=lambda: events.append("lost"),
         on_link_restored=lambda: events.append("restored"),
-        clock_ns=clock, sleep=clock.sleep,
     )
-    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
 
     def fly(first: int, n: int, answering: bool) -> list:
         cmds = []
@@ -212,12 +203,7 @@ def test_silence_loses_the_link_and_a_reply_restores_it():
 def test_an_armed_reply_past_the_window_is_remembered_as_the_vehicles_start():
     # GIVEN a real-time plant (window 4 ticks) on a simulated clock whose vehicle reads the
     # first tick, then stalls 10 ticks before its armed answer to it arrives
-    clock = SimClock()
-    a, b = memory_pair()
-    plant_link = MavLink(a, 1, 200)
-    rt = RealtimeSimulatorEnd(_SimTimeLink(plant_link, clock), 500.0, window_ticks=4,
-                              clock_ns=clock, sleep=clock.sleep)
-    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
+    _clock, plant_link, rt, ctl = _sim_ends(window_ticks=4)
     rt.step(sensor(2000))
     first = ctl.poll(0.0)
     for k in range(2, 12):
@@ -232,12 +218,7 @@ def test_an_armed_reply_past_the_window_is_remembered_as_the_vehicles_start():
 def test_an_armed_reply_superseded_before_its_tick_is_still_the_vehicles_start():
     # GIVEN a real-time plant on a simulated clock, and the vehicle's armed answers to its
     # first two ticks both arriving before the plant's third tick
-    clock = SimClock()
-    a, b = memory_pair()
-    plant_link = MavLink(a, 1, 200)
-    rt = RealtimeSimulatorEnd(_SimTimeLink(plant_link, clock), 500.0, clock_ns=clock,
-                              sleep=clock.sleep)
-    ctl = ControllerEnd(MavLink(b, 1, 1), heartbeat=None)
+    _clock, _plant_link, rt, ctl = _sim_ends()
     rt.step(sensor(2000))
     rt.step(sensor(4000))
     for _ in range(2):
