@@ -58,6 +58,13 @@ def _time_steps(adaptive: bool, n: int, warm: int) -> list[int]:
     core = FlightCore(VehicleSetup(param_overrides={"ADAPTIVE": int(adaptive)}))
     core.arm()
     frames, gps = _stream(n + warm)
+    return tick_times_ns(core, frames, gps, warm, core.log_row)
+
+
+def tick_times_ns(core, frames, gps: dict, warm: int, after=None) -> list[int]:
+    """Wall time [ns] of each tick after the first ``warm``: the GPS fix of the tick (``gps``:
+    tick index -> GpsFrame), ``core.step`` and ``after()`` (e.g. the log row), timed together
+    (a Python ``FlightCore`` or the C one, ``controller.core.c_law.CFlightCore``)."""
     out = []
     clock = time.perf_counter_ns
     for k, f in enumerate(frames):
@@ -66,7 +73,8 @@ def _time_steps(adaptive: bool, n: int, warm: int) -> list[int]:
         if fix is not None:
             core.set_gps(fix)
         core.step(f, None)
-        core.log_row()
+        if after is not None:
+            after()
         t1 = clock()
         if k >= warm:
             out.append(t1 - t0)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import statistics
 import time
 
-from controller.bench import _stream, _time_steps
+from controller.bench import _stream, _time_steps, tick_times_ns
 from controller.core.c_law import CFlightCore, Stream, load
 from controller.core.setup import VehicleSetup
 from missions.firmware_build import build_law
@@ -46,19 +46,7 @@ def _time_c_batches(lib, stream: Stream, adaptive: bool, warm: int) -> float:
 
 
 def _time_c_calls(lib, frames, gps: dict, warm: int) -> float:
-    core = _c_core(lib, True)
-    clock = time.perf_counter_ns
-    out = []
-    for k, f in enumerate(frames):
-        fix = gps.get(k)
-        t0 = clock()
-        if fix is not None:
-            core.set_gps(fix)
-        core.step(f, None)
-        t1 = clock()
-        if k >= warm:
-            out.append(t1 - t0)
-    return statistics.median(out) / 1e3
+    return statistics.median(tick_times_ns(_c_core(lib, True), frames, gps, warm)) / 1e3
 
 
 def run(quick: bool = False) -> dict[str, float]:
