@@ -41,7 +41,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from missions.runner import free_port
+from missions.processes import free_port
 
 
 def _mission_text(flight_s: float, *, realtime: bool = False) -> str:

@@ -13,14 +13,8 @@ import sys
 from pathlib import Path
 
 from missions.mission_file import LINKS, MissionError, load_mission, shipped_missions
-from missions.runner import (
-    AUTOPILOT_CHOICES,
-    LOG_CHOICES,
-    SERIAL_BAUD,
-    RunError,
-    RunOptions,
-    run_mission,
-)
+from missions.run_options import LOG_CHOICES, SERIAL_BAUD, RunError, RunOptions
+from missions.runner import AUTOPILOT_CHOICES, run_mission
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -48,7 +48,7 @@ from controller.core.vehicle_api import (
     OffboardSetpoint,
 )
 from controller.core.vehicle_commands import VehicleCommands
-from controller.core.vehicle_log import IDLE_MIDDLE, VEHICLE_LOG_COLUMNS  # noqa: F401 (runner)
+from controller.core.vehicle_log import IDLE_MIDDLE
 from controller.law import quat
 from controller.law.allocation import SAT_THRUST, Allocator, EscMap
 from controller.law.baseline import AttitudeLaw, PaperBaseline

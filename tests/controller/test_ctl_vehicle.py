@@ -164,7 +164,7 @@ def test_the_vehicle_summary_reports_its_ticks_counters_and_own_peak_memory(tmp_
 
 def test_a_vehicle_that_never_hears_a_plant_does_not_report_a_good_flight():
     # GIVEN an armed vehicle sending to a UDP port where no plant listens
-    from missions.runner import free_port
+    from missions.processes import free_port
 
     with vehicle_process("--hil", f"udpout:127.0.0.1:{free_port()}", "--arm",
                          "--max-wall-s", "1") as proc:

@@ -50,7 +50,7 @@ def _cols(*names: str) -> list[int]:
 
 def _fly(lib, name: str) -> dict:
     """Fly ``name`` in memory with the Python core; then the C core on its sensor stream."""
-    from plant.process.simulator_link import run_memory
+    from plant.process.memory_flight import run_memory
 
     mission = load_mission(name)
     setup = mission.vehicle_setup()

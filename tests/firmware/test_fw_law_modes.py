@@ -33,7 +33,7 @@ def _thrusts(design, rows):
 
 def test_truth_estimator_flies_as_the_python_core(law_lib):
     # GIVEN the nominal pulses with the ground-truth estimator, 3.5 s (the first pulse)
-    from plant.process.simulator_link import run_memory
+    from plant.process.memory_flight import run_memory
 
     mission = load_mission("nominal-pulses")
     setup = dataclasses.replace(mission.vehicle_setup(), estimator="truth")

@@ -18,7 +18,7 @@ from missions import fw_vehicle
 from missions.firmware_build import c_compiler
 from missions.mavsdk_driver import VehicleDriver
 from missions.mission_file import load_mission
-from missions.runner import free_port
+from missions.processes import free_port
 
 
 @pytest.fixture(scope="module")

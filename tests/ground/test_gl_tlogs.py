@@ -20,7 +20,7 @@ from controller.core.flight_core import FlightCore
 from controller.core.setup import VehicleSetup
 from controller.vehicle.ground_link import GroundLink
 from plant.model.setup import PlantSetup
-from plant.process.simulator_link import run_memory
+from plant.process.memory_flight import run_memory
 
 DURATION_S = 3.0
 BIN = Path(sys.executable).parent

@@ -38,7 +38,7 @@ def test_an_aborted_run_without_telemetry_still_writes_metrics_json_saying_abort
     import json
 
     from hil_bridge.ticklog import TickLog
-    from missions import runner
+    from missions import run_outputs
     from plant.physics.plant_log import PLANT_LOG_COLUMNS
 
     out = tmp_path / "out"
@@ -51,7 +51,7 @@ def test_an_aborted_run_without_telemetry_still_writes_metrics_json_saying_abort
     # WHEN the runner builds the outputs THEN it fails (nothing to join) but metrics.json
     # says aborted, with the reason and what the plant reported
     with pytest.raises(RunError, match="the vehicle exited during the flight"):
-        runner._outputs(mission, out, {"plant_ticks": 1}, 2.0, options,
+        run_outputs.outputs(mission, out, {"plant_ticks": 1}, 2.0, options,
                         aborted="the vehicle exited during the flight (status -9)")
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["status"] == "aborted" and metrics["plant_ticks"] == 1

@@ -13,7 +13,8 @@ import pytest
 
 from hil_bridge.ticklog import read_ticklog
 from missions.mission_file import parse_mission
-from missions.runner import RunOptions, free_port, run_mission
+from missions.processes import free_port
+from missions.runner import RunOptions, run_mission
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -175,16 +176,17 @@ def test_flying_a_running_vehicle_rebuilds_its_side_from_its_telemetry(tmp_path)
 
 @pytest.mark.parametrize("link", ["udp", "tcp"])
 def test_the_plant_port_for_a_running_vehicle_follows_px4s_convention(link):
-    from missions.runner import _external_vehicle_hil
+    from missions.run_processes import external_vehicle_hil
 
     mission = parse_mission(MISSION.replace('link = "tcp"', f'link = "{link}"'))
-    url = _external_vehicle_hil(mission, RunOptions(out_dir=Path("x"), vehicle_url="u"))
+    url = external_vehicle_hil(mission, RunOptions(out_dir=Path("x"), vehicle_url="u"))
     assert url == {"tcp": "tcpin:127.0.0.1:4560", "udp": "udpin:127.0.0.1:14560"}[link]
 
 
 def test_a_plant_url_with_nothing_there_fails_at_once_naming_it(tmp_path):
     # GIVEN `--plant tcp:...` on a port where no plant listens
-    from missions.runner import PLANT_ABSENT_S, RunError
+    from missions.run_processes import PLANT_ABSENT_S
+    from missions.runner import RunError
 
     url = f"tcp:127.0.0.1:{free_port(socket.SOCK_STREAM)}"
     options = RunOptions(out_dir=tmp_path / "run", progress=None, gcs_url=None, plant_url=url)

@@ -21,7 +21,8 @@ from plant.model.params import VehicleParams, geometry_profile
 from plant.model.setup import PlantSetup
 from plant.physics.plant_log import PLANT_LOG_COLUMNS
 from plant.physics.simulator import Simulator
-from plant.process.simulator_link import PlantLoop, run_memory
+from plant.process.memory_flight import run_memory
+from plant.process.simulator_link import PlantLoop
 
 V = VehicleParams()
 U_H = V.hover_command()
