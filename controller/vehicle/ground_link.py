@@ -17,9 +17,10 @@ flight modes in PX4's custom-mode layout, parameters byte-wise (notes/mavsdk.md)
 
 What it does (each part in its own module):
 
-* telemetry streams (``ground_link_telemetry``) scheduled on ``now_s`` (wall clock: ground
-  software lives on wall time), rates changeable by SET_MESSAGE_INTERVAL, single messages by
-  REQUEST_MESSAGE; an extra HEARTBEAT right after an arm or mode change;
+* telemetry streams (``ground_link_telemetry``, ``ground_link_streams``) scheduled on
+  ``now_s`` (wall clock: ground software lives on wall time), rates changeable by
+  SET_MESSAGE_INTERVAL, single messages by REQUEST_MESSAGE; an extra HEARTBEAT right after
+  an arm or mode change;
 * commands with ACKs and retransmission de-duplication (``ground_link_commands``);
 * the parameter protocol (``ground_link_params``), the mission protocol
   (``ground_link_mission``), offboard set points and their loss (``ground_link_offboard``);
@@ -27,6 +28,11 @@ What it does (each part in its own module):
 
 The ground link has no failsafe of its own: with every ground peer gone the vehicle keeps
 flying. Only an OFFBOARD flight whose set points stop is switched to HOLD.
+
+Its settings are a ``GroundLinkConfig`` (``ground_link_config``), its counters in
+``ground_link_counters``, the streams' schedule and builders in ``ground_link_schedule``.
+Over 400 lines on purpose: what is left is one loop turn (read, dispatch, scheduled work,
+STATUSTEXT) over the state they share; split further it would pass that state around.
 """
 
 from __future__ import annotations
@@ -35,8 +41,8 @@ import logging
 import math
 import select
 import time
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, fields
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from pymavlink.dialects.v20 import common as mav
 
@@ -44,10 +50,18 @@ from controller.core.vehicle_api import MODE_HOLD, MODE_OFFBOARD, VehicleControl
 from controller.vehicle import ground_link_streams as gs
 from controller.vehicle import ground_link_telemetry as tm
 from controller.vehicle.ground_link_commands import CommandHandler
+from controller.vehicle.ground_link_config import GroundLinkConfig
+from controller.vehicle.ground_link_counters import (
+    OWN_FIELDS,
+    GroundLinkCounters,
+    LiveCounters,
+    link_counts,
+)
 from controller.vehicle.ground_link_ftp import FtpServer
 from controller.vehicle.ground_link_mission import MissionProtocol
 from controller.vehicle.ground_link_offboard import Offboard, decode_setpoint
 from controller.vehicle.ground_link_params import ParamProtocol
+from controller.vehicle.ground_link_schedule import Streams, stream_messages
 from controller.vehicle.ground_link_status import StateAnnouncer
 from hil_bridge import MavLink, open_transport
 
@@ -59,63 +73,6 @@ STATUSTEXT_CHUNK = 50  # bytes of text per STATUSTEXT frame
 STATUSTEXT_MAX_CHUNKS = 20
 PEER_TIMEOUT_S = 5.0  # a ground peer unheard for this long no longer counts
 _INF = math.inf
-
-
-@dataclass(frozen=True)
-class GroundLinkCounters:
-    """A snapshot of the ground link's counters (``GroundLink.counters``).
-
-    frames_in/out, bytes_out, bad_frames (CRC/garbage), signature_rejects (unsigned or badly
-    signed frames with a signing key), send_errors: all links summed.
-    unknown: messages of a type the ground link does not handle; not_for_us: addressed to
-    another system/component; unexpected: out-of-protocol frames (an item nobody asked
-    for, a HIL record). commands*: received / duplicates re-ACKed / UNSUPPORTED / refused.
-    params_*: PARAM_VALUEs sent, sets accepted / refused, requests for unknown names.
-    mission_*: uploads started, items received, refused or abandoned transfers, repeated
-    items. setpoints*: SET_ATTITUDE_TARGET accepted / refused; offboard_losses: switches to
-    HOLD. statustexts: STATUSTEXT messages sent. warnings_suppressed: refusals not reported
-    again (one STATUSTEXT and log line per cause per ``WARN_INTERVAL_S``; each is still
-    counted in its own counter). hil_yields: loop turns whose ground reading stopped early
-    because a HIL frame was waiting (``GroundLink.hil_waiting``). ground_peers: peers heard
-    in the last 5 s.
-    """
-
-    frames_in: int = 0
-    frames_out: int = 0
-    bytes_out: int = 0
-    bad_frames: int = 0
-    signature_rejects: int = 0
-    send_errors: int = 0
-    unknown: int = 0
-    not_for_us: int = 0
-    unexpected: int = 0
-    commands: int = 0
-    commands_duplicate: int = 0
-    commands_unsupported: int = 0
-    commands_refused: int = 0
-    params_sent: int = 0
-    params_set: int = 0
-    params_rejected: int = 0
-    params_unknown: int = 0
-    mission_uploads: int = 0
-    mission_items_in: int = 0
-    mission_rejected: int = 0
-    mission_duplicates: int = 0
-    setpoints: int = 0
-    setpoints_rejected: int = 0
-    offboard_losses: int = 0
-    statustexts: int = 0
-    warnings_suppressed: int = 0
-    hil_yields: int = 0
-    ground_peers: int = 0
-
-
-_LINK_FIELDS = (
-    "frames_in", "frames_out", "bytes_out", "bad_frames", "signature_rejects", "send_errors"
-)
-_OWN_FIELDS = tuple(
-    f.name for f in fields(GroundLinkCounters) if f.name not in _LINK_FIELDS + ("ground_peers",)
-)
 
 
 def _tlog_path(path: str | None, i: int) -> str | None:
@@ -130,203 +87,58 @@ MAX_READS_PER_SERVICE = 8  # datagrams read per link and loop turn: a flood cann
 WARN_INTERVAL_S = 1.0  # a refusal of one cause is reported (STATUSTEXT, log) once per this
 
 
-def _link_counts(link: MavLink) -> dict[str, int]:
-    """The ground-link view of a ``hil_bridge`` link's counters."""
-    c = link.counters
-    return {
-        "frames_in": c.frames_in,
-        "frames_out": c.frames_out,
-        "bytes_out": c.bytes_out,
-        "bad_frames": c.crc_errors + c.truncated_frames + c.bad_flags + c.unknown_msgid
-        + c.decode_errors,
-        "signature_rejects": c.unsigned_rejects + c.bad_signature_rejects + c.replay_rejects,
-        "send_errors": c.send_failures,
-    }
-
-
-class _Counters:
-    __slots__ = _OWN_FIELDS
-
-    def __init__(self) -> None:
-        for name in _OWN_FIELDS:
-            setattr(self, name, 0)
-
-
-class Streams:
-    """Periodic messages: message id -> rate [Hz] (0 = only on request) and next due time.
-
-    The streams start ``STAGGER_S`` apart, so that the 50 Hz group is spread over successive
-    ``service()`` calls instead of landing in one. A stream of several messages (``parts``:
-    NAMED_VALUE_FLOAT has one per estimate) sends one of them per occurrence, at ``parts``
-    times its rate, so each message still goes out at the stream's rate.
-    """
-
-    STAGGER_S = 1e-3
-
-    def __init__(self, rates_hz: Mapping[int, float], parts: Mapping[int, int]) -> None:
-        self._default = dict(rates_hz)
-        self._rate: dict[int, float] = dict(rates_hz)
-        self._parts = dict(parts)
-        self._due: dict[int, float] = {msg_id: -_INF for msg_id in rates_hz}
-        self._started = False
-
-    def _start(self, now_s: float) -> None:
-        self._started = True
-        for k, (msg_id, hz) in enumerate(self._rate.items()):
-            self._due[msg_id] = now_s + k * self.STAGGER_S if hz > 0 else _INF
-
-    def __contains__(self, msg_id: int) -> bool:
-        return msg_id in self._rate
-
-    def rate_hz(self, msg_id: int) -> float | None:
-        return self._rate.get(msg_id)
-
-    def set_rate(self, msg_id: int, hz: float, now_s: float) -> None:
-        self._rate[msg_id] = hz
-        self._due[msg_id] = now_s if hz > 0 else _INF
-
-    def reset_rate(self, msg_id: int, now_s: float) -> None:
-        self.set_rate(msg_id, self._default[msg_id], now_s)
-
-    def take_due(self, now_s: float) -> list[int]:
-        """Ids due at ``now_s``, each then due one period on. After a stall of the loop a
-        stream that missed a whole period is not sent at once but at the next time of its
-        own phase, so the streams stay staggered (no burst after a stall)."""
-        if not self._started:
-            self._start(now_s)
-        out = []
-        for msg_id, due in self._due.items():
-            if now_s >= due:
-                period = 1.0 / (self._rate[msg_id] * self._parts.get(msg_id, 1))
-                nxt = due + period
-                if nxt <= now_s:
-                    self._due[msg_id] = due + period * (math.floor((now_s - due) / period) + 1)
-                    continue
-                out.append(msg_id)
-                self._due[msg_id] = nxt
-        return out
-
-    def next_due(self) -> float:
-        return min(self._due.values(), default=_INF)
-
-
-def _check_rate(name: str, hz: float) -> float:
-    if not isinstance(hz, int | float) or isinstance(hz, bool) or not math.isfinite(hz) or hz < 0:
-        raise ValueError(f"GroundLink {name}: {hz!r} must be a finite rate >= 0 Hz")
-    if hz > 0 and 1.0 / hz < 1e-3:
-        raise ValueError(f"GroundLink {name}: {hz} Hz is faster than the 1 kHz service loop")
-    return float(hz)
-
-
-def _check_positive(name: str, value: float) -> float:
-    if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"GroundLink {name}: {value!r} must be a finite number > 0")
-    return float(value)
-
-
 class GroundLink:
     """The MAVLink vehicle that ground software sees.
 
     urls : ground links, e.g. ``["udpout:127.0.0.1:14540", "udpout:127.0.0.1:14550"]``
         (MAVSDK's API port and the GCS port); ``udpin:HOST:PORT`` listens instead.
     vehicle : the flight core (``VehicleControl``).
-    system_id, component_id : our MAVLink identity (1, 1: the autopilot).
-    heartbeat_hz : HEARTBEAT rate (>= 1 Hz for MAVSDK; faster speeds up its discovery).
-    stream_hz : {message id: rate Hz} overriding ``ground_link_telemetry.DEFAULT_RATES_HZ``.
-    state_poll_hz : how often the vehicle's state is sampled for mode/armed changes,
-        MISSION_ITEM_REACHED and set-point loss, whatever the streams' rates.
-    offboard_timeout_s : set-point loss delay in OFFBOARD before HOLD (PX4 COM_OF_LOSS_T).
-    command_dedupe_s : window in which an identical command is a retransmitted copy.
-    mission_item_timeout_s, mission_retries : mission upload: time to wait for each item
-        and how many times it is requested again before the upload is abandoned.
-    max_mission_items : largest mission accepted (larger: MISSION_ACK NO_SPACE).
-    params_per_service : PARAM_VALUEs sent per ``service()`` call while a list is streamed.
-    home : the start point for HOME_POSITION (default: PX4 SITL's home, the plant's origin).
-    tlog_path : log every frame of the ground links to this tlog (stamped with the
-        simulation time given by ``log_time_us``); the second link to ``NAME-1.tlog`` ...
-    signing_key : MAVLink 2 secret key (32 bytes, 64 hex digits or a key file, as
-        ``hil_bridge.load_key``): sign everything sent, drop (and count) unsigned or badly
-        signed frames (MAVSDK cannot sign; QGC and MAVProxy can).
+    config : a ``GroundLinkConfig`` (identity, rates, timeouts, home, tlog, signing key), or
+        its fields as keyword arguments.
     """
 
     def __init__(
         self,
         urls: Sequence[str],
         vehicle: VehicleControl,
-        *,
-        system_id: int = 1,
-        component_id: int = 1,
-        heartbeat_hz: float = tm.DEFAULT_RATES_HZ[tm.HEARTBEAT],
-        stream_hz: Mapping[int, float] | None = None,
-        state_poll_hz: float = 50.0,
-        offboard_timeout_s: float = 0.5,
-        command_dedupe_s: float = 2.0,
-        mission_item_timeout_s: float = 0.25,
-        mission_retries: int = 5,
-        max_mission_items: int = 1000,
-        params_per_service: int = 8,
-        home: tm.Home = tm.DEFAULT_HOME,
-        signing_key: bytes | None = None,
-        tlog_path: str | None = None,
+        config: GroundLinkConfig | None = None,
+        **options: Any,
     ) -> None:
         if isinstance(urls, str) or not urls:
             raise ValueError(f"GroundLink urls: {urls!r} must be a non-empty list of URLs")
-        for name, ident in (("system_id", system_id), ("component_id", component_id)):
-            if not isinstance(ident, int) or not 1 <= ident <= 255:
-                raise ValueError(f"GroundLink {name}: {ident!r} must be an integer in 1..255")
-        rates = dict(tm.DEFAULT_RATES_HZ)
-        rates[tm.HEARTBEAT] = _check_rate("heartbeat_hz", heartbeat_hz)
-        if rates[tm.HEARTBEAT] < 1.0:
-            raise ValueError(
-                f"GroundLink heartbeat_hz: {heartbeat_hz} Hz; MAVSDK drops a vehicle "
-                "after 3 s without HEARTBEAT, use >= 1 Hz"
-            )
-        for msg_id, hz in (stream_hz or {}).items():
-            if msg_id not in tm.STREAM_NAMES:
-                raise ValueError(
-                    f"GroundLink stream_hz: message id {msg_id!r} is not a stream; "
-                    f"streams: {tm.STREAM_NAMES}"
-                )
-            rates[msg_id] = _check_rate(f"stream_hz[{tm.STREAM_NAMES[msg_id]}]", hz)
-        self._state_period_s = 1.0 / _check_positive("state_poll_hz", state_poll_hz)
-        for name, value in (("mission_retries", mission_retries),
-                            ("max_mission_items", max_mission_items),
-                            ("params_per_service", params_per_service)):
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ValueError(f"GroundLink {name}: {value!r} must be an integer >= 1")
-        if max_mission_items > 65535:
-            raise ValueError(f"GroundLink max_mission_items: {max_mission_items} > 65535")
+        if config is not None and options:
+            raise TypeError("GroundLink: give a GroundLinkConfig or its fields, not both")
+        cfg = self.config = config if config is not None else GroundLinkConfig(**options)
+        self._state_period_s = 1.0 / cfg.state_poll_hz
 
         self._links: list[MavLink] = []
         self._closed = False
         self.vehicle = vehicle
-        self.system_id = system_id
-        self.component_id = component_id
-        self.home = home
-        self.position = gs.HomeTracker(home)  # home, reset on arming (PX4)
+        self.system_id = cfg.system_id
+        self.component_id = cfg.component_id
+        self.home = cfg.home
+        self.position = gs.HomeTracker(cfg.home)  # home, reset on arming (PX4)
         self.announcer = StateAnnouncer()
-        self.c = _Counters()
+        self.c = LiveCounters()
         # () -> True when a HIL frame waits to be read (the vehicle sets it; None: never)
         self.hil_waiting: Callable[[], bool] | None = None
-        self.streams = Streams(rates, {tm.NAMED_VALUE_FLOAT: len(tm.ESTIMATE_NAMES)})
+        self.streams = Streams(cfg.rates_hz, {tm.NAMED_VALUE_FLOAT: len(tm.ESTIMATE_NAMES)})
         self._estimate_index = 0  # the next NAMED_VALUE_FLOAT of the round robin
-        self.offboard = Offboard(_check_positive("offboard_timeout_s", offboard_timeout_s))
-        self.commands = CommandHandler(
-            self, dedupe_s=_check_positive("command_dedupe_s", command_dedupe_s)
-        )
-        self.params = ParamProtocol(self, params_per_service)
+        self.offboard = Offboard(cfg.offboard_timeout_s)
+        self.commands = CommandHandler(self, dedupe_s=cfg.command_dedupe_s)
+        self.params = ParamProtocol(self, cfg.params_per_service)
         self.ftp = FtpServer(self)
         self.mission = MissionProtocol(
             self,
-            item_timeout_s=_check_positive("mission_item_timeout_s", mission_item_timeout_s),
-            retries=mission_retries,
-            max_items=max_mission_items,
+            item_timeout_s=cfg.mission_item_timeout_s,
+            retries=cfg.mission_retries,
+            max_items=cfg.max_mission_items,
         )
         try:
             for i, url in enumerate(urls):
                 self._links.append(MavLink(
-                    open_transport(url), system_id=system_id, component_id=component_id,
-                    signing=signing_key, tlog_path=_tlog_path(tlog_path, i),
+                    open_transport(url), system_id=cfg.system_id, component_id=cfg.component_id,
+                    signing=cfg.signing_key, tlog_path=_tlog_path(cfg.tlog_path, i),
                 ))
         except Exception:
             self.close()
@@ -518,22 +330,9 @@ class GroundLink:
         if msg_id == tm.HEARTBEAT:
             self._last_hb_state = (tel.armed, tel.mode.custom_mode)
             return [tm.heartbeat(tel)]
-        if msg_id == tm.NAMED_VALUE_FLOAT:
-            return tm.named_estimates(tel)
         if msg_id == tm.SYS_STATUS:
             return [self._sys_status(tel, now_s)]
-        builder = gs.BUILDERS.get(msg_id)
-        if builder is not None:
-            msg = builder(tel, self.position)
-            return [] if msg is None else [msg]
-        builder = gs.SIMPLE_BUILDERS.get(msg_id)
-        if builder is not None:
-            msg = builder(tel)
-            return [] if msg is None else [msg]
-        if msg_id == tm.AUTOPILOT_VERSION:
-            return [tm.autopilot_version()]
-        msg = _BUILDERS[msg_id](tel)
-        return [] if msg is None else [msg]
+        return stream_messages(msg_id, tel, self.position)
 
     def _sys_status(self, tel: VehicleTelemetry, now_s: float):
         cpu = time.process_time()
@@ -542,7 +341,7 @@ class GroundLink:
             load = round(1000.0 * (cpu - self._cpu_prev[0]) / (now_s - self._cpu_prev[1]))
         self._cpu_prev = (cpu, now_s)
         good = sum(link.counters.frames_in for link in self._links)
-        bad = sum(_link_counts(link)["bad_frames"] for link in self._links)
+        bad = sum(link_counts(link)["bad_frames"] for link in self._links)
         drop = round(10000.0 * bad / (good + bad)) if good + bad else 0
         return tm.sys_status(tel, load, drop, bad)
 
@@ -649,9 +448,9 @@ class GroundLink:
 
     @property
     def counters(self) -> GroundLinkCounters:
-        values = {name: getattr(self.c, name) for name in _OWN_FIELDS}
+        values = {name: getattr(self.c, name) for name in OWN_FIELDS}
         for link in self._links:
-            for name, n in _link_counts(link).items():
+            for name, n in link_counts(link).items():
                 values[name] = values.get(name, 0) + n
         values["ground_peers"] = sum(
             1 for t in self._peers.values() if self._now_s - t <= PEER_TIMEOUT_S
@@ -680,14 +479,3 @@ class GroundLink:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-_BUILDERS = {
-    tm.EXTENDED_SYS_STATE: tm.extended_sys_state,
-    tm.ATTITUDE: tm.attitude,
-    tm.ATTITUDE_QUATERNION: tm.attitude_quaternion,
-    tm.ATTITUDE_TARGET: tm.attitude_target,
-    tm.HIGHRES_IMU: tm.highres_imu,
-    tm.NAMED_VALUE_INT: tm.named_adaptive,
-    tm.MISSION_CURRENT: tm.mission_current,
-}
