@@ -71,16 +71,21 @@ def fly_flight(flight: Flight, timeout_s: float | None = None) -> Row:
     with _FLIGHT_LOCK:
         t0 = time.perf_counter()
         scratch = Path(tempfile.mkdtemp(prefix=f"quadhil-flight-{flight.index}-"))
-        old = signal.signal(signal.SIGALRM, _raise_timeout) if alarm else None
+        alarm_state = _AlarmState()
+        old = signal.signal(signal.SIGALRM, alarm_state.handler) if alarm else None
         try:
-            if alarm:
-                signal.setitimer(signal.ITIMER_REAL, limit)
+            if alarm:  # again every RETIME_S: Python drops a signal's exception raised in a
+                # __del__ (a file closed by the collector), so one alarm could be lost
+                signal.setitimer(signal.ITIMER_REAL, limit, RETIME_S)
             mission = mission_from_tables(flight.tables, source=flight.source)
             options = RunOptions(out_dir=scratch, progress=None, plots=False, gcs_url=None)
             result = run_mission(mission, options)
+            if alarm_state.fired:  # past its limit, every alarm swallowed: still too long
+                raise FlightTimeout
             row.update(flight_figures(result, mission))
             row["status"], row["message"] = flight_status(result.metrics)
         except FlightTimeout:
+            alarm_state.caught = True
             row["status"], row["message"] = "timed out", f"no end after {limit:g} s of wall time"
         except Exception as exc:  # the row says what went wrong; the campaign goes on
             row["status"], row["message"] = "failed", f"{type(exc).__name__}: {exc}"
@@ -93,8 +98,20 @@ def fly_flight(flight: Flight, timeout_s: float | None = None) -> Row:
     return row
 
 
-def _raise_timeout(signum, frame) -> None:
-    raise FlightTimeout
+RETIME_S = 0.5  # the wall-time alarm repeats at this interval until the flight ends
+
+
+class _AlarmState:
+    """The flight's SIGALRM: each alarm raises ``FlightTimeout`` until one is caught."""
+
+    def __init__(self) -> None:
+        self.fired = False
+        self.caught = False
+
+    def handler(self, signum, frame) -> None:
+        self.fired = True
+        if not self.caught:
+            raise FlightTimeout
 
 
 def flight_figures(result: Any, mission: Any) -> dict[str, Any]:

@@ -163,6 +163,27 @@ def test_a_worst_flight_s_mission_file_re_flies_it_alone(local_run, campaign, tm
     assert flight_figures(result, mission) == {k: row[k] for k in flight_figures(result, mission)}
 
 
+def test_a_flight_whose_first_alarm_is_swallowed_is_still_timed_out(campaign, monkeypatch):
+    # GIVEN a flight that swallows the first wall-time alarm (as Python does with an
+    # exception raised in a __del__), then flies on for 3 s
+    import contextlib
+    import time
+
+    from missions import runner
+    from missions.campaign_engine import FlightTimeout
+
+    def swallowing_run(mission, options):
+        with contextlib.suppress(FlightTimeout):  # the 0.2 s alarm lands here, and is lost
+            time.sleep(1.0)
+        time.sleep(3.0)
+        raise AssertionError("the flight ran on past its repeated alarms")
+
+    monkeypatch.setattr(runner, "run_mission", swallowing_run)
+    # WHEN its limit is 0.2 s  THEN a later alarm ends it: timed out, not failed or ok
+    row = fly_flight(campaign.flight(1), timeout_s=0.2)
+    assert row["status"] == "timed out", row
+
+
 def test_a_flight_over_its_wall_time_limit_is_a_timed_out_row(campaign):
     import plant.process.simulator_link  # noqa: F401  (imported before the clock starts)
 
