@@ -64,6 +64,31 @@ class _TcpTransport(TransportBase):
                 conn.close()
         self._peer_down()
 
+    def _send_on(self, conn: socket.socket, data: bytes) -> bool:
+        """``data`` on the served connection; a failed write drops it and loses the peer."""
+        try:
+            conn.sendall(data)
+            return True
+        except OSError:
+            self.dropped += 1
+            self._lose()
+            return False
+
+    def _read(self, timeout_s: float) -> bytes | None:
+        """What the served connection has within ``timeout_s`` (None: nothing); a reset or
+        the peer's orderly close loses the peer."""
+        try:
+            data = self._reader.recv(_BUFSIZE, timeout_s)  # type: ignore[union-attr]
+        except OSError:
+            self._lose()
+            return None
+        if data is None:
+            return None
+        if not data:  # orderly close by the peer
+            self._lose()
+            return None
+        return data
+
     def set_spin(self, spin_s: float) -> None:
         """Poll for up to ``spin_s`` before sleeping in a wait (``hil_bridge.sockets``);
         kept for every connection."""
@@ -151,13 +176,7 @@ class TcpServerTransport(_TcpTransport):
             if conn is None:
                 self.dropped += 1
                 return False
-        try:
-            conn.sendall(data)
-            return True
-        except OSError:
-            self.dropped += 1
-            self._lose()
-            return False
+        return self._send_on(conn, data)
 
     def recv(self, timeout_s: float) -> bytes | None:
         if self.closed:
@@ -174,17 +193,7 @@ class TcpServerTransport(_TcpTransport):
             if now >= self._next_check_ns:
                 self._next_check_ns = now + self._intruder_check_ns
                 self._accept_pending()
-        try:
-            data = self._reader.recv(_BUFSIZE, timeout_s)  # type: ignore[union-attr]
-        except OSError:
-            self._lose()
-            return None
-        if data is None:
-            return None
-        if not data:  # orderly close by the peer
-            self._lose()
-            return None
-        return data
+        return self._read(timeout_s)
 
     def close(self) -> None:
         if not self.closed:
@@ -243,13 +252,7 @@ class TcpClientTransport(_TcpTransport):
         if self._conn is None and not self._dial():
             self.dropped += 1
             return False
-        try:
-            self._conn.sendall(data)  # type: ignore[union-attr]
-            return True
-        except OSError:
-            self.dropped += 1
-            self._lose()
-            return False
+        return self._send_on(self._conn, data)  # type: ignore[arg-type]
 
     def recv(self, timeout_s: float) -> bytes | None:
         if self.closed:
@@ -264,14 +267,4 @@ class TcpClientTransport(_TcpTransport):
                     return None
                 time.sleep(max(0, min(deadline, self._next_dial_ns) - now) / 1e9)
             timeout_s = max(0.0, (deadline - time.monotonic_ns()) / 1e9)
-        try:
-            data = self._reader.recv(_BUFSIZE, timeout_s)  # type: ignore[union-attr]
-        except OSError:
-            self._lose()
-            return None
-        if data is None:
-            return None
-        if not data:
-            self._lose()
-            return None
-        return data
+        return self._read(timeout_s)
