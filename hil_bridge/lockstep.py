@@ -189,7 +189,7 @@ class SimulatorEnd:
                 else:
                     c.stale_replies += 1
                     if self.first_stale_armed_t_us is None and item.mode & MODE_FLAG_SAFETY_ARMED:
-                        # the vehicle armed on a tick whose answer came too late (real time)
+                        # armed on a tick the plant left unanswered (px4's policy held)
                         self.first_stale_armed_t_us = item.t_us
             elif kind is SensorFrame or kind is GpsFrame or kind is GroundTruthFrame:
                 c.unexpected_msgid += 1

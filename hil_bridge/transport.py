@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import select
 from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
@@ -217,3 +218,14 @@ def open_transport(url: str, **options: Any) -> TransportBase:
     from hil_bridge.transport_serial import SerialTransport
 
     return SerialTransport(spec.device, spec.baud, url=url, **options)
+
+
+def readable_now(transport: Any) -> Callable[[], bool] | None:
+    """() -> True when ``transport``'s socket or port has data waiting (one ``poll`` of its
+    file descriptor, about a microsecond); None for a transport without one (memory, TCP)."""
+    fileno = getattr(transport, "fileno", None)
+    if fileno is None:
+        return None
+    poller = select.poll()
+    poller.register(fileno(), select.POLLIN)
+    return lambda: bool(poller.poll(0))

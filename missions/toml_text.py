@@ -40,8 +40,6 @@ def read_utf8(path: Path, error: type[Exception]) -> str:
     """The file's text; unreadable or not UTF-8 is an ``error`` naming the byte and line."""
     try:
         raw = path.read_bytes()
-    except IsADirectoryError:
-        raise error(f"{path}: is a directory, not a file (give a .toml file)") from None
     except OSError as exc:
         raise error(f"{path}: cannot read: {exc.strerror}") from None
     try:

@@ -32,12 +32,11 @@ One loop, one thread (like PX4's mc_att_control module around its AttitudeContro
 from __future__ import annotations
 
 import os
-import select
 import signal
 import sys
 import time
-from collections.abc import Callable, Sequence
-from typing import Any, TextIO
+from collections.abc import Sequence
+from typing import TextIO
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -51,7 +50,7 @@ from hil_bridge.lockstep_controller import ControllerEnd
 from hil_bridge.records import ActuatorFrame
 from hil_bridge.signing import RejectNotice
 from hil_bridge.ticklog import TickLog
-from hil_bridge.transport import open_transport
+from hil_bridge.transport import open_transport, readable_now
 
 MSG_ID_HIL_STATE_QUATERNION = 115
 MAV_SEVERITY_WARNING = 4
@@ -79,16 +78,6 @@ altitude EST_GND_ALT) and velocity from HIL_STATE_QUATERNION, the ESC commands i
 rotor speeds, payload and disturbances, which no HIL message carries, are NaN."""
 
 
-
-def readable_now(transport: Any) -> Callable[[], bool] | None:
-    """() -> True when ``transport``'s socket or port has data waiting (one ``poll`` of its
-    file descriptor, about a microsecond); None for a transport without one (memory, TCP)."""
-    fileno = getattr(transport, "fileno", None)
-    if fileno is None:
-        return None
-    poller = select.poll()
-    poller.register(fileno(), select.POLLIN)
-    return lambda: bool(poller.poll(0))
 
 class Vehicle:
     """The vehicle process of one setup.

@@ -279,7 +279,7 @@ def test_the_ground_links_default_to_px4s_api_and_gcs_ports():
 
 def test_readable_now_sees_a_datagram_waiting_on_the_hil_socket():
     # GIVEN the vehicle's udpout HIL transport and the plant's udpin one
-    from controller.vehicle.process import readable_now
+    from hil_bridge.transport import readable_now
 
     plant = open_transport("udpin:127.0.0.1:0")
     vehicle = open_transport(f"udpout:127.0.0.1:{plant.local_address[1]}")
